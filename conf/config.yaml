@@ -1,0 +1,18 @@
+# The primary config. `python -m research.run --cfg job` prints it resolved.
+defaults:
+  - base_config          # the schema (research/config.py: RunConfig)
+  - _self_
+  - scenario: two_static
+  - planner: iapf_mvvo
+  - gains: ${planner}    # the gains file named after the planner
+
+seed: 0                  # the run's np.random.Generator seed (SA is the only stochastic planner)
+
+hydra:
+  job:
+    chdir: false
+  run:
+    dir: runs/single/${now:%Y-%m-%d_%H-%M-%S}_${scenario.name}_${planner.name}_s${seed}
+  sweep:
+    dir: runs/multirun/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}_${scenario.name}_${planner.name}_s${seed}

@@ -1,0 +1,3 @@
+# Pure VO planners read no potential-field gains; the schema's defaults are kept.
+defaults:
+  - base_gains

@@ -1,0 +1,4 @@
+defaults:
+  - base_iapf
+
+name: iapf

@@ -1,0 +1,291 @@
+"""Typed configuration: one dataclass schema per Hydra config group.
+
+The YAML files in ``conf/`` hold only values; these dataclasses hold the
+types, the defaults and the reason for each default. They are registered in
+Hydra's ConfigStore (``register_configs``) so that a wrong key or a wrong type
+in any YAML, the user's own included, is rejected by Hydra with its usual
+message. The composed ``DictConfig`` is turned into these objects once, at the
+entry point (``to_run_config``); nothing below it sees a ``DictConfig``.
+
+Units: metres [m], seconds [s], metres per second [m/s], radians [rad].
+Forces are dimensionless "field units" (the paper gives none); the gain
+``velocity_gain`` turns them into a velocity.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Optional
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING, DictConfig, OmegaConf
+
+# --------------------------------------------------------------------------
+# scenario group
+# --------------------------------------------------------------------------
+
+
+@dataclass
+class RobotConfig:
+    start: list[float] = MISSING  # [m] (x, y)
+    radius: float = 0.2  # [m] a small indoor robot; the paper gives no number
+    max_speed: float = 0.5  # [m/s] v_max, the outer circle of RV
+    max_accel: float = 1.0  # [m/s^2] RV: |v_new - v| <= max_accel * dt; stops from 0.5 m/s in 0.125 m
+    start_velocity: list[float] = field(default_factory=lambda: [0.0, 0.0])  # [m/s]
+
+
+@dataclass
+class GoalConfig:
+    position: list[float] = MISSING  # [m] (x, y)
+    tolerance: float = 0.1  # [m] reached when |p_R - p_G| <= tolerance
+
+
+@dataclass
+class ObstacleConfig:
+    center: list[float] = MISSING  # [m] position at t = 0
+    radius: float = MISSING  # [m]
+    velocity: list[float] = field(default_factory=lambda: [0.0, 0.0])  # [m/s], constant
+
+
+@dataclass
+class WallConfig:
+    """A straight wall, expanded into a chain of overlapping discs (section 2:
+    any shape is a union of discs)."""
+
+    start: list[float] = MISSING  # [m]
+    end: list[float] = MISSING  # [m]
+    radius: float = 0.1  # [m] half the wall's thickness
+
+
+@dataclass
+class ScenarioConfig:
+    name: str = MISSING
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    goal: GoalConfig = field(default_factory=GoalConfig)
+    obstacles: list[ObstacleConfig] = field(default_factory=list)
+    walls: list[WallConfig] = field(default_factory=list)
+    max_time: float = 60.0  # [s] the episode ends as "timeout" after this
+    # [m] (xmin, ymin, xmax, ymax). The workspace: SA's |F_avg| grid and the
+    # figures' extent. None: the box around start, goal and obstacles grown by
+    # `bounds_margin`.
+    bounds: Optional[list[float]] = None
+    bounds_margin: float = 1.0  # [m]
+    # Distance between the centres of a wall's discs, as a fraction of the
+    # wall radius. 0.5 keeps the chain's narrowest waist at
+    # sqrt(1 - 0.25^2) = 97% of the radius, so the robot cannot slip between
+    # two discs of a wall.
+    wall_disc_spacing: float = 0.5
+    description: str = ""
+
+
+# --------------------------------------------------------------------------
+# gains group: the potential-field constants
+# --------------------------------------------------------------------------
+
+
+@dataclass
+class GainsConfig:
+    """Constants of the potential fields (section 3). Which fields a planner
+    reads is said next to each; planners without a potential field ignore
+    them all."""
+
+    # xi: attraction gain. Eq. 10 and 13: [field units per m]; eq. 14: the
+    # constant magnitude of the attraction. 0.5 < eta: head-on, eq. 14 and 15
+    # balance at a surface distance ln(eta / xi) = 0.69 m, not at contact.
+    xi: float = 0.5
+    # eta: repulsion gain. Eq. 11-12 (apf) and eq. 15 (iapf, where the paper
+    # has no gain: eta = 1 is the paper's form).
+    eta: float = 1.0
+    # Attraction of the Improved APF: "eq14" (constant magnitude, the form the
+    # paper uses) or "eq13" (conic outside a circle of radius d_goal, linear
+    # inside it).
+    attraction: str = "eq14"
+    d_goal: float = 1.0  # [m] eq. 13's radius d
+    # [m] eq. 11-12's influence distance d_max (apf): obstacles whose surface
+    # is farther than this exert no force.
+    d_max: float = 1.0
+    # [m] optional cut-off for eq. 15 (iapf): None keeps the paper's
+    # untruncated exponential.
+    repulsion_cutoff: Optional[float] = None
+    # [m] decay length of eq. 15. The paper's exponent is the bare surface
+    # distance in metres: 1.0 is the paper's form.
+    repulsion_length: float = 1.0
+    # Force -> velocity command. "proportional": v = velocity_gain * F,
+    # clipped to max_speed, so the robot slows where the forces cancel (the
+    # behaviour the paper's 5.2 describes). "unit": v = max_speed * F / |F|.
+    velocity_mode: str = "proportional"
+    # [m/s per field unit]: with xi = 0.5 the robot cruises at 0.5 m/s
+    # (the default max_speed) in the open.
+    velocity_gain: float = 1.0
+
+
+# --------------------------------------------------------------------------
+# planner group: one schema per planner family
+# --------------------------------------------------------------------------
+
+
+@dataclass
+class StuckConfig:
+    """Local-minimum and oscillation detection (section 3.4.2)."""
+
+    window: float = 2.0  # [s] history the detector looks at
+    # [m] local minimum: displacement over the window below this. 0.2 m in
+    # 2 s is 20% of v_max = 0.5 m/s: the robot has all but stopped.
+    min_displacement: float = 0.2
+    # Oscillation: consecutive step displacements are anti-parallel when the
+    # cosine of their angle is below -reversal_cos.
+    reversal_cos: float = 0.9
+    min_reversals: int = 2  # anti-parallel pairs in the window that mean "oscillating"
+    min_step: float = 1e-4  # [m] shorter steps are standing still, not reversing
+
+
+@dataclass
+class VOConfig:
+    """Velocity Obstacle parameters (section 2)."""
+
+    # [s] cone truncation. inf: the paper's untruncated cones.
+    horizon: float = float("inf")
+    # [m] added to every inflated radius, so a velocity on a cone edge does
+    # not graze the obstacle surface to within rounding error.
+    margin: float = 0.02
+    # [rad] MV wedge half-angle around the goal direction (2.3.2); 60 deg
+    # lets the robot round an obstacle that blocks the goal line.
+    half_angle: float = 1.0471975511965976
+    widen_step: float = 0.2617993877991494  # [rad] 15 deg per widening of an empty wedge
+    n_headings: int = 72  # RAV samples logged and used by the max-TTC fallback
+    n_speeds: int = 6
+
+
+@dataclass
+class SAConfig:
+    """Simulated Annealing escape (section 3.4, eq. 17-19)."""
+
+    t0: float = 1.0  # initial temperature T_0 [cost units]
+    alpha: float = 0.9  # cooling rate of eq. 19, T_i = alpha * T_{i-1}
+    # C < epsilon ends the escape (eq. 17 at its ideal 0). 5% of a typical
+    # |F_avg| of about 1 (xi = 1).
+    epsilon: float = 0.05
+    # [m] candidates are drawn uniformly in this disc. 1 m, about the size of
+    # the obstacles of the paper-like layouts: smaller discs re-enter the same
+    # trap basin more often (measured on two_static: 8/8 seeds reach the goal
+    # with 1.0 m, median 61 s; with 0.5 m, median 90 s).
+    candidate_radius: float = 1.0
+    reach_tolerance: float = 0.05  # [m] the robot has reached its SA waypoint
+    max_iterations: int = 60  # a bound on one escape: back to IAPF after this many
+    grid_resolution: float = 0.1  # [m] spacing of the |F_avg| grid over the workspace
+
+
+@dataclass
+class HybridConfig:
+    """When IAPF-MVVO returns from MVVO to IAPF (the paper's Fig. 8 is missing)."""
+
+    min_dwell: float = 1.0  # [s] hysteresis: stay in MVVO at least this long
+    # [m] and until the robot is this far from where it was trapped
+    leave_distance: float = 0.5
+
+
+@dataclass
+class PlannerConfig:
+    name: str = MISSING
+
+
+@dataclass
+class APFPlannerConfig(PlannerConfig):
+    name: str = "apf"
+
+
+@dataclass
+class IAPFPlannerConfig(PlannerConfig):
+    name: str = "iapf"
+
+
+@dataclass
+class VOPlannerConfig(PlannerConfig):
+    name: str = "vo_mv"  # or "vo_tg"
+    vo: VOConfig = field(default_factory=VOConfig)
+
+
+@dataclass
+class IAPFSAPlannerConfig(PlannerConfig):
+    name: str = "iapf_sa"
+    stuck: StuckConfig = field(default_factory=StuckConfig)
+    sa: SAConfig = field(default_factory=SAConfig)
+
+
+@dataclass
+class IAPFMVVOPlannerConfig(PlannerConfig):
+    name: str = "iapf_mvvo"
+    stuck: StuckConfig = field(default_factory=StuckConfig)
+    vo: VOConfig = field(default_factory=VOConfig)
+    hybrid: HybridConfig = field(default_factory=HybridConfig)
+
+
+PLANNER_SCHEMAS: dict[str, type[PlannerConfig]] = {
+    "apf": APFPlannerConfig,
+    "iapf": IAPFPlannerConfig,
+    "vo": VOPlannerConfig,
+    "iapf_sa": IAPFSAPlannerConfig,
+    "iapf_mvvo": IAPFMVVOPlannerConfig,
+}
+
+# --------------------------------------------------------------------------
+# simulation, logging, root
+# --------------------------------------------------------------------------
+
+
+@dataclass
+class SimConfig:
+    dt: float = 0.05  # [s] control period; 0.05 s moves 2.5 cm per step at 0.5 m/s
+    # "stuck" ends an episode of a planner with no escape (apf, iapf, vo_*)
+    # when its best distance to the goal has not improved by `stuck_progress`
+    # within `stuck_window`.
+    stuck_window: float = 5.0  # [s]
+    stuck_progress: float = 0.05  # [m]
+    max_steps: int = 1_000_000  # hard bound on max_time / dt
+
+
+@dataclass
+class LogConfig:
+    enabled: bool = True
+    filename: str = "episode.rrd"
+    # Steps buffered before a batch of columns is sent: bounds memory on long
+    # episodes while keeping the per-step cost of logging low.
+    chunk_steps: int = 2000
+
+
+@dataclass
+class RunConfig:
+    scenario: ScenarioConfig = MISSING
+    planner: Any = MISSING
+    gains: GainsConfig = MISSING
+    sim: SimConfig = field(default_factory=SimConfig)
+    log: LogConfig = field(default_factory=LogConfig)
+    seed: int = 0
+    # Where the run writes episode.rrd and metrics.json. None: Hydra's job
+    # output directory.
+    output_dir: Optional[str] = None
+
+
+def register_configs() -> None:
+    """Register every schema in Hydra's ConfigStore (idempotent)."""
+    cs = ConfigStore.instance()
+    cs.store(name="base_config", node=RunConfig)
+    cs.store(group="scenario", name="base_scenario", node=ScenarioConfig)
+    cs.store(group="gains", name="base_gains", node=GainsConfig)
+    for name, schema in PLANNER_SCHEMAS.items():
+        cs.store(group="planner", name=f"base_{name}", node=schema)
+
+
+def to_run_config(cfg: DictConfig) -> RunConfig:
+    """Turn a composed Hydra config into typed dataclasses, once."""
+    obj = OmegaConf.to_object(cfg)
+    if not isinstance(obj, RunConfig):
+        raise TypeError(f"the composed config is a {type(obj).__name__}, not a RunConfig")
+    if not isinstance(obj.planner, PlannerConfig):
+        raise TypeError(
+            "planner config has no schema: a planner YAML must start with "
+            "'defaults: [base_<family>]' (one of "
+            + ", ".join(f"base_{n}" for n in PLANNER_SCHEMAS)
+            + ")"
+        )
+    return obj

@@ -1,0 +1,94 @@
+"""The Hydra entry point: ``python -m research.run [overrides]``.
+
+A thin ``@hydra.main`` that turns the composed config into typed objects once
+and calls ``run``, a plain function tests can call directly. Each run directory
+is self-contained: config.yaml, episode.rrd, metrics.json.
+"""
+
+from __future__ import annotations
+
+import shlex
+import sys
+from pathlib import Path
+
+import hydra
+import numpy as np
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+
+from research.config import RunConfig, register_configs, to_run_config
+from research.metrics import episode_metrics, write_json_atomic
+from research.planners import build_planner
+from research.scenario import build_scenario
+from research.simulate import simulate, step_count
+
+register_configs()
+
+
+def run(cfg: RunConfig, out_dir: Path, config_yaml: str) -> dict:
+    """Simulate one episode, write its log and metrics into ``out_dir``, and
+    return the metrics. Nothing is written that looks like a result unless the
+    episode finished: files are written under temporary names and renamed."""
+    scenario = build_scenario(cfg.scenario)
+    planner = build_planner(cfg.planner, cfg.gains)
+    step_count(scenario, cfg.sim)  # refuse an impossible step count before writing anything
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(cfg.seed)
+
+    recorder = None
+    if cfg.log.enabled:
+        from research.recording import Recorder, recording_id_for
+
+        recorder = Recorder(
+            out_dir / cfg.log.filename,
+            scenario=scenario,
+            modes=tuple(planner.modes),
+            properties={
+                "planner": planner.name,
+                "scenario": scenario.name,
+                "seed": cfg.seed,
+                "dt": cfg.sim.dt,
+            },
+            config_yaml=config_yaml,
+            recording_id=recording_id_for(config_yaml),
+            chunk_steps=cfg.log.chunk_steps,
+        )
+    try:
+        episode = simulate(scenario, planner, cfg.sim, rng, seed=cfg.seed, sink=recorder)
+    except BaseException:
+        if recorder is not None:
+            recorder.abort()
+        raise
+    metrics = episode_metrics(episode)
+    config_path = out_dir / "config.yaml"
+    tmp = config_path.with_name("config.yaml.partial")
+    tmp.write_text(config_yaml)
+    tmp.replace(config_path)
+    write_json_atomic(out_dir / "metrics.json", metrics)
+    return metrics
+
+
+def summary_line(m: dict) -> str:
+    t = f"{m['time_to_goal']:.2f} s" if m["time_to_goal"] is not None else f"(ran {m['sim_time']:.2f} s)"
+    clear = "n/a" if m["min_clearance"] is None else f"{m['min_clearance']:.3f} m"
+    return (
+        f"{m['planner']} on {m['scenario']} (seed {m['seed']}): {m['outcome']}, time {t}, "
+        f"path {m['path_length']:.2f} m, min clearance {clear}, mode switches {m['mode_switches']}"
+    )
+
+
+@hydra.main(version_base="1.3", config_path="../conf", config_name="config")
+def main(cfg: DictConfig) -> None:
+    out_dir = Path(cfg.output_dir) if cfg.output_dir else Path(HydraConfig.get().runtime.output_dir)
+    typed = to_run_config(cfg)
+    metrics = run(typed, out_dir, OmegaConf.to_yaml(cfg, resolve=True))
+    print(summary_line(metrics))
+    if typed.log.enabled:
+        log = out_dir / typed.log.filename
+        print(f"log: {log}\nopen it with: rerun {shlex.quote(str(log))}")
+    sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main()

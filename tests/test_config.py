@@ -1,0 +1,100 @@
+"""Every config file composes; the schemas reject bad YAML; users' own scenarios work."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from omegaconf.errors import ConfigKeyError, ValidationError
+from hydra.errors import ConfigCompositionException
+
+from research.config import IAPFMVVOPlannerConfig, RunConfig
+from research.planners import REGISTRY, build_planner
+from research.scenario import build_scenario
+from tests.conftest import CONF, ROOT, compose_run
+
+SCENARIOS = sorted(p.stem for p in (CONF / "scenario").glob("*.yaml"))
+PLANNERS = sorted(p.stem for p in (CONF / "planner").glob("*.yaml"))
+EXPERIMENTS = sorted(p.stem for p in (CONF / "experiment").glob("*.yaml"))
+
+
+def test_every_registered_planner_has_planner_and_gains_files():
+    assert set(PLANNERS) == set(REGISTRY)
+    assert set(p.stem for p in (CONF / "gains").glob("*.yaml")) == set(REGISTRY)
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+@pytest.mark.parametrize("planner", PLANNERS)
+def test_every_scenario_and_planner_composes_into_typed_objects(scenario, planner):
+    _, cfg = compose_run([f"scenario={scenario}", f"planner={planner}"])
+    assert isinstance(cfg, RunConfig)
+    assert cfg.planner.name == planner
+    build_scenario(cfg.scenario)
+    build_planner(cfg.planner, cfg.gains)
+
+
+@pytest.mark.parametrize("experiment", EXPERIMENTS)
+def test_every_experiment_composes(experiment):
+    compose_run([f"+experiment={experiment}"])
+
+
+def test_default_run_is_the_paper_5_1_case_with_the_hybrid():
+    _, cfg = compose_run()
+    assert cfg.scenario.name == "two_static"
+    assert isinstance(cfg.planner, IAPFMVVOPlannerConfig)
+
+
+def test_wrong_key_is_rejected():
+    with pytest.raises(ConfigCompositionException, match="bogus"):
+        compose_run(["scenario.robot.bogus=1"])
+
+
+def test_wrong_type_is_rejected():
+    with pytest.raises(ConfigCompositionException, match="max_speed"):
+        compose_run(["scenario.robot.max_speed=fast"])
+
+
+def test_gains_follow_the_planner_and_can_be_overridden():
+    _, apf = compose_run(["planner=apf"])
+    _, hybrid = compose_run(["planner=iapf_mvvo", "gains.xi=0.25"])
+    assert apf.gains.d_max == 1.0 and apf.gains.xi == 0.1
+    assert hybrid.gains.xi == 0.25 and hybrid.gains.attraction == "eq14"
+
+
+USER_SCENARIO = """\
+name: my_room
+robot: {start: [0.0, 0.0], radius: 0.2, max_speed: 0.5, max_accel: 1.0}
+goal: {position: [2.0, 0.0], tolerance: 0.1}
+obstacles:
+  - {center: [1.0, 1.5], radius: 0.2}
+walls:
+  - {start: [0.0, -1.5], end: [2.0, -1.5], radius: 0.05}
+max_time: 20.0
+"""
+
+
+def run_cli(*args, cwd=ROOT):
+    return subprocess.run([sys.executable, "-m", "research.run", *args], cwd=cwd, capture_output=True, text=True)
+
+
+@pytest.mark.parametrize("how", ["config-dir", "searchpath"])
+def test_user_scenario_from_outside_the_repo(tmp_path, how):
+    user = tmp_path / "user_conf"
+    (user / "scenario").mkdir(parents=True)
+    (user / "scenario" / "my_room.yaml").write_text(USER_SCENARIO)
+    out = tmp_path / "out"
+    place = ["--config-dir", str(user)] if how == "config-dir" else [f"hydra.searchpath=[file://{user}]"]
+    res = run_cli(*place, "scenario=my_room", "planner=iapf", f"output_dir={out}", "log.enabled=false")
+    assert res.returncode == 0, res.stderr
+    assert "my_room" in res.stdout and "reached" in res.stdout
+    assert (out / "metrics.json").exists()
+
+
+def test_user_scenario_with_a_wrong_key_is_rejected_by_the_schema(tmp_path):
+    user = tmp_path / "user_conf"
+    (user / "scenario").mkdir(parents=True)
+    (user / "scenario" / "bad.yaml").write_text(USER_SCENARIO.replace("max_time", "max_tme"))
+    res = run_cli("--config-dir", str(user), "scenario=bad", f"output_dir={tmp_path}", "log.enabled=false")
+    assert res.returncode != 0
+    assert "max_tme" in res.stderr
+    assert not (tmp_path / "metrics.json").exists()
