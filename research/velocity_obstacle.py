@@ -216,7 +216,9 @@ def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def _norm(a: np.ndarray) -> np.ndarray:
-    return np.hypot(a[..., 0], a[..., 1])
+    # Not np.hypot: several times slower, and velocities here are far from overflow.
+    x, y = a[..., 0], a[..., 1]
+    return np.sqrt(x * x + y * y)
 
 
 def _perp(a: np.ndarray) -> np.ndarray:
@@ -343,7 +345,7 @@ def velocity_obstacles(
         raise ValueError(f"horizon must be > 0, got {horizon!r}")
     inflated = r + _nonnegative(robot_radius, "robot_radius") + _nonnegative(margin, "margin")
     rel = c - p
-    d = _norm(rel)
+    d = np.hypot(rel[:, 0], rel[:, 1])  # positions may be far apart: no overflow
     axis = _unit(rel, np.array([1.0, 0.0]))
     with np.errstate(over="ignore"):  # d subnormal: the ratio saturates at 1 anyway
         ratio = np.clip(inflated / np.where(d > 0.0, d, 1.0), 0.0, 1.0)
@@ -562,6 +564,27 @@ def _cone_meets_disc(cones: Cones, centre: np.ndarray, radius: float, *, use_hor
     return meets
 
 
+def _disc_inside_some_cone(cones: Cones, centre: np.ndarray, radius: float, margin: float) -> bool:
+    """True if one VO_i certainly contains the whole disc, then RAV is empty.
+
+    Inside an untruncated cone the distance of w = centre - u_i to the
+    boundary is |w| sin(half_angle - angle to the axis), which is
+    (R (-b) - sqrt(d^2 - R^2) |x0 x w|) / d^2 with b = x0 . w; inside a
+    half-plane (robot inside the disc) it is -b / d. Truncated cones are not
+    tested (this is only a shortcut)."""
+    x0 = -cones.relative_position
+    w = centre - cones.apex
+    b = _dot(x0, w)
+    cr = np.abs(_cross(x0, w))
+    d, rad = cones.distance, cones.radius
+    gap = np.maximum((d - rad) * (d + rad), 0.0)
+    depth_cone = (rad * -b - np.sqrt(gap) * cr) / np.where(d > 0.0, d * d, 1.0)
+    depth_half = -b / np.where(d > 0.0, d, 1.0)
+    depth = np.where(cones.inside, depth_half, depth_cone)
+    ok = (d > 0.0) & (rad > 0.0) & ~cones.truncated & (b < 0.0)
+    return bool(np.any(ok & (depth >= radius + margin)))
+
+
 def _rv_bounding_disc(rv: _RV) -> tuple[np.ndarray, float]:
     if rv.reach <= rv.vmax:
         return rv.vc, rv.reach
@@ -708,6 +731,7 @@ class _Scene(NamedTuple):
     delta: float  # [m/s] nudge distance
     cd: _ConeData  # cones that can meet RV, for membership
     fan: _Fan | None  # prefilter for cd, None if few cones qualify
+    cover: _ConeData | None  # the cones covering most of RV, tested first
     cd_ttc: _ConeData  # cones whose untruncated cone meets RV, for collision times
     curves: _Curves
     base_centre: np.ndarray  # (2, 2) the RV circles: speed limit, reach
@@ -766,13 +790,45 @@ def _fan_hits(points: np.ndarray, fan: _Fan) -> np.ndarray:
 
 def _free(points: np.ndarray, scene: _Scene) -> np.ndarray:
     """(K,) bool: outside the union (Eq. 3), decided by the exact kernel of
-    in_union; the static-arc prefilter only skips points certainly inside."""
+    in_union. The static-arc prefilter only skips points certainly inside;
+    the covering cones go first because in a crowded scene they reject most
+    candidates after a few cones instead of all of them."""
     free = np.ones(points.shape[0], dtype=bool)
     if scene.fan is not None:
         free &= ~_fan_hits(points, scene.fan)
+    if scene.cover is not None:
+        idx = np.flatnonzero(free)
+        free[idx] = ~_any_hit(points[idx], scene.cover)
     idx = np.flatnonzero(free)
     free[idx] = ~_any_hit(points[idx], scene.cd)
     return free
+
+
+# The covering prefilter pays only with many cones; it holds at most this many.
+_COVER_MIN, _COVER_SIZE = 48, 12
+
+
+def _covering_cones(cd: _ConeData, rv: _RV) -> _ConeData | None:
+    """Greedy set cover of coarse RV samples by the cones of ``cd``."""
+    n = cd.radius.shape[0]
+    if n < _COVER_MIN:
+        return None
+    samples = reachable_velocity_samples(rv.vc, rv.vmax, rv.reach, 1.0, n_headings=24, n_speeds=4)
+    hits = _hit_kernel(
+        samples[:, :1] - cd.ux, samples[:, 1:] - cd.uy, cd.x0x, cd.x0y, cd.radius, cd.gap, cd.horizon
+    )
+    chosen: list[int] = []
+    uncovered = np.ones(samples.shape[0], dtype=bool)
+    for _ in range(_COVER_SIZE):  # a dozen greedy picks, each vectorised over cones
+        gain = hits[uncovered].sum(axis=0)
+        best = int(np.argmax(gain))
+        if gain[best] == 0:
+            break
+        chosen.append(best)
+        uncovered &= ~hits[:, best]
+    if not chosen:
+        return None
+    return _ConeData(*(a[chosen] for a in cd[:-1]), cd.horizon)
 
 
 def _build_scene(ghat: np.ndarray, rv: _RV, cones: Cones) -> _Scene:
@@ -817,8 +873,9 @@ def _build_scene(ghat: np.ndarray, rv: _RV, cones: Cones) -> _Scene:
         parts.append(_arc_extremes(curves.circle_centre, curves.circle_radius, ghat, delta))
     line_meets, line_ub = _line_ranges_in_rv(curves, rv, tol)
     circle_meets, circle_ub = _circles_in_rv(curves, rv, tol)
+    cd = _cone_data(cones, keep)
     return _Scene(
-        ghat, rv, delta, _cone_data(cones, keep), _static_fan(sub), _cone_data(cones, keep_ttc), curves,
+        ghat, rv, delta, cd, _static_fan(sub), _covering_cones(cd, rv), _cone_data(cones, keep_ttc), curves,
         base_centre, base_radius,
         line_meets, line_ub, circle_meets, circle_ub, np.concatenate(parts), lens,
     )
@@ -927,19 +984,18 @@ def _line_pair_blocks(points: np.ndarray):
         yield a[distinct], b[distinct]
 
 
-def _pairwise_candidates(scene: _Scene, alpha: float, floor: float) -> np.ndarray:
-    """Nudged vertices where two cone curves cross inside RV and the wedge,
-    faster than ``floor``. Curves that cannot get faster than the floor within
-    RV are left out first, which keeps this quadratic step small."""
+def _pairwise_vertices(scene: _Scene, floor: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Vertices where two cone curves cross inside RV faster than ``floor``,
+    with their two normals. Curves that cannot get faster than the floor
+    within RV are left out first, which keeps this quadratic step small."""
     c, rv, delta = scene.curves, scene.rv, scene.delta
     tol = 10.0 * delta
     lines = np.flatnonzero(scene.line_meets & (scene.line_ub > floor + tol))
     circles = np.flatnonzero(scene.circle_meets & (scene.circle_ub > floor + tol))
-    found: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+    found: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = [(np.zeros((0, 2)),) * 3]
 
     def keep(pts: np.ndarray, n1: np.ndarray, n2: np.ndarray) -> None:
         sel = _in_rv(pts, rv, tol) & (_norm(pts) > floor)
-        sel &= _angle_to(pts, scene.ghat) <= alpha + 1e-6
         if sel.any():
             found.append((pts[sel], n1[sel], n2[sel]))
 
@@ -954,13 +1010,26 @@ def _pairwise_candidates(scene: _Scene, alpha: float, floor: float) -> np.ndarra
     for i, j in _pair_blocks(circles.shape[0]):
         pts, n1, n2 = _circle_circle(cc[i], cr[i], cc[j], cr[j], tol)
         keep(pts, n1, n2)
-    if not found:
-        return np.zeros((0, 2))
     pts, n1, n2 = (np.concatenate(parts) for parts in zip(*found))
-    return _nudged(pts, n1, n2, delta)
+    return pts, n1, n2
 
 
-def _fastest_in_wedge(scene: _Scene, alpha: float) -> np.ndarray | None:
+def _pairwise_candidates(scene: _Scene, alpha: float, floor: float, memo: dict) -> np.ndarray:
+    """Nudged cone-cone vertices faster than ``floor`` within the wedge.
+
+    ``memo`` is owned by one MV call: the vertices do not depend on the wedge,
+    so those formed for a lower floor are filtered instead of formed again
+    when the wedge is widened."""
+    if "pairs" not in memo or memo["pairs"][0] > floor:
+        memo["pairs"] = (floor, *_pairwise_vertices(scene, floor))
+    _, pts, n1, n2 = memo["pairs"]
+    sel = (_norm(pts) > floor) & (_angle_to(pts, scene.ghat) <= alpha + 1e-6)
+    return _nudged(pts[sel], n1[sel], n2[sel], scene.delta)
+
+
+def _fastest_in_wedge(
+    scene: _Scene, alpha: float, known_empty: float = -1.0, memo: dict | None = None
+) -> np.ndarray | None:
     """The exact MV optimum for one wedge half-angle, or None if the wedge
     holds no RAV velocity.
 
@@ -970,11 +1039,22 @@ def _fastest_in_wedge(scene: _Scene, alpha: float) -> np.ndarray | None:
     has no interior maximum along a line. Cheap candidates (a cone curve with
     an RV circle or a wedge ray, arc extremes, apexes, 0) are tested first;
     their best speed then bounds which cone-cone crossings are worth forming.
+
+    ``known_empty`` [rad]: a narrower wedge already found to hold no RAV
+    velocity; candidates inside it are skipped (the search is complete, so
+    none of them is free). ``memo``: shared by the calls of one MV decision.
     """
-    cheap = np.concatenate([scene.fixed, _wedge_candidates(scene, alpha)])
+    memo = {} if memo is None else memo
+
+    def fresh(points: np.ndarray) -> np.ndarray:
+        if known_empty < 0.0:
+            return points
+        return points[_angle_to(points, scene.ghat) > known_empty - 1e-9]
+
+    cheap = fresh(np.concatenate([scene.fixed, _wedge_candidates(scene, alpha)]))
     best = _select_fastest(cheap, scene, alpha)
     floor = -np.inf if best is None else float(_norm(best))
-    pairs = _pairwise_candidates(scene, alpha, floor)
+    pairs = fresh(_pairwise_candidates(scene, alpha, floor, memo))
     if pairs.shape[0] == 0:
         return best
     if best is not None:
@@ -1153,7 +1233,8 @@ def to_goal(
     if s is not None:
         return _choice(s * ghat, "tg", "none", 0.0)
     scene = _build_scene(ghat, rv, cones)
-    best = _fastest_in_wedge(scene, np.pi)
+    blocked = _disc_inside_some_cone(cones, *_rv_bounding_disc(rv), 1e-9 * rv.scale)
+    best = None if blocked else _fastest_in_wedge(scene, np.pi)
     return _fallback("tg", scene, [] if best is None else [best], n_headings, n_speeds)
 
 
@@ -1205,14 +1286,19 @@ def max_velocity(
     if _rv_is_empty(rv):
         return _choice(_stop_velocity(rv), "mv", "stop", np.pi)
     scene = _build_scene(ghat, rv, cones)
+    if _disc_inside_some_cone(cones, *_rv_bounding_disc(rv), 1e-9 * rv.scale):
+        return _fallback("mv", scene, [], n_headings, n_speeds)
 
     def found(v: np.ndarray | None) -> bool:
         return v is not None and (accept_stop or float(_norm(v)) > SPEED_TIE_TOLERANCE)
 
-    best = _fastest_in_wedge(scene, alpha)
+    memo: dict = {}
+    best = _fastest_in_wedge(scene, alpha, memo=memo)
     if found(best):
         return _choice(best, "mv", "none", alpha)
-    whole = _fastest_in_wedge(scene, np.pi) if alpha < np.pi else best
+    # A failed wedge has no RAV velocity at all, not even a stop, when best is None.
+    empty = alpha if best is None else -1.0
+    whole = _fastest_in_wedge(scene, np.pi, empty, memo) if alpha < np.pi else best
     if whole is None:
         return _fallback("mv", scene, [], n_headings, n_speeds)
     if not found(whole):
@@ -1222,8 +1308,10 @@ def max_velocity(
     # narrowest one is wanted.
     widened = alpha + step
     while widened < np.pi:
-        best = _fastest_in_wedge(scene, widened)
+        best = _fastest_in_wedge(scene, widened, empty, memo)
         if found(best):
             return _choice(best, "mv", "widened", widened)
+        if best is None:
+            empty = widened
         widened += step
     return _choice(whole, "mv", "widened", np.pi)

@@ -35,7 +35,8 @@ def test_every_scenario_and_planner_composes_into_typed_objects(scenario, planne
 
 @pytest.mark.parametrize("experiment", EXPERIMENTS)
 def test_every_experiment_composes(experiment):
-    compose_run([f"+experiment={experiment}"])
+    _, cfg = compose_run([f"experiment={experiment}"])
+    build_scenario(cfg.scenario)
 
 
 def test_default_run_is_the_paper_5_1_case_with_the_hybrid():

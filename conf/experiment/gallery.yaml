@@ -1,0 +1,13 @@
+# @package _global_
+# The problems of section 3.2.3 (Fig. 5-7): every planner on every gallery
+# scenario, one seed.
+#   python -m research.run -m experiment=gallery
+# Runs land in runs/gallery/<scenario>/<planner>/.
+hydra:
+  sweep:
+    dir: runs/gallery
+    subdir: ${scenario.name}/${planner.name}
+  sweeper:
+    params:
+      scenario: gravity_imbalance,local_minimum,oscillation,narrow_corridor,goal_near_obstacle,u_trap
+      planner: apf,iapf,iapf_sa,iapf_mvvo,vo_tg,vo_mv
