@@ -152,6 +152,10 @@ class VOConfig:
     # lets the robot round an obstacle that blocks the goal line.
     half_angle: float = 1.0471975511965976
     widen_step: float = 0.2617993877991494  # [rad] 15 deg per widening of an empty wedge
+    # Whether standing still counts as a safe velocity of the wedge. False: a
+    # wedge whose only safe velocity is zero is widened instead, so a robot at
+    # rest in front of a wide obstacle turns away rather than staying put.
+    accept_stop: bool = False
     n_headings: int = 72  # RAV samples logged and used by the max-TTC fallback
     n_speeds: int = 6
 
@@ -239,7 +243,9 @@ class SimConfig:
     # "stuck" ends an episode of a planner with no escape (apf, iapf, vo_*)
     # when its best distance to the goal has not improved by `stuck_progress`
     # within `stuck_window`.
-    stuck_window: float = 5.0  # [s]
+    # [s] 10 s: at 0.5 m/s long enough to round a 4 m wall, whose detour first
+    # takes the robot away from the goal, without being called stuck.
+    stuck_window: float = 10.0
     stuck_progress: float = 0.05  # [m]
     max_steps: int = 1_000_000  # hard bound on max_time / dt
 

@@ -40,6 +40,9 @@ Fallback chain of TG and MV (``VOChoice.fallback``)
 ``"none"``    the strategy's exact optimum.
 ``"widened"`` (MV only) the wedge held no RAV velocity; it is widened by
               ``widen_step`` until it does, at most to ``pi`` (the whole RV).
+              The zero velocity belongs to every wedge, so this happens only
+              when stopping is unsafe or unreachable, or when
+              ``accept_stop=False`` refuses a stop as the wedge's answer.
 ``"max_ttc"`` RAV is empty (MV), or the goal ray holds no RAV velocity (TG):
               among RV samples and exact candidates, the velocity with the
               largest time to collision, ties broken by the speed towards the
@@ -72,6 +75,17 @@ _RV_TOLERANCE = 1e-12  # [-]
 _BLOCK = 1 << 18
 # Two unit directions whose cross product is below this are parallel.
 _PARALLEL = 1e-12  # [-]
+# Below this many static cones the binary-search prefilter does not pay.
+_FAN_MIN = 16
+# A direction counts as inside a static arc only this far from its ends: far
+# above the rounding of atan2 / asin, below the angle a nudge moves (about
+# 1e-10 rad at full speed), so nudged copies are still sorted by the arcs.
+_FAN_MARGIN = 1e-12  # [rad]
+# Nearly touching obstacles have half-angles near pi/2, where asin amplifies
+# rounding beyond the margin: they stay with the exact kernel only.
+_FAN_MAX_HALF_ANGLE = 1.5  # [rad]
+# The covering prefilter pays only with many cones; it holds at most this many.
+_COVER_MIN, _COVER_SIZE = 48, 12
 
 
 # --------------------------------------------------------------------------
@@ -239,7 +253,9 @@ def _unit(a: np.ndarray, fallback: np.ndarray | None = None) -> np.ndarray:
 def _angle_to(points: np.ndarray, direction: np.ndarray) -> np.ndarray:
     """(K,) [rad] in [0, pi] between each point and the unit ``direction``;
     0 for the zero vector, which belongs to every wedge."""
-    return np.arctan2(np.abs(_cross(direction, points)), _dot(points, direction))
+    # + 0.0 turns the -0.0 dot product of the zero vector into +0.0, whose
+    # angle is 0 (atan2(0, -0.0) is pi).
+    return np.arctan2(np.abs(_cross(direction, points)), _dot(points, direction) + 0.0)
 
 
 # --------------------------------------------------------------------------
@@ -275,7 +291,7 @@ def _make_rv(v_current: np.ndarray, max_speed: float, max_accel: float, dt: floa
     vc = _vector(v_current, "v_current")
     vmax = _nonnegative(max_speed, "max_speed")
     reach = _nonnegative(max_accel, "max_accel") * _nonnegative(dt, "dt")
-    scale = max(vmax, float(_norm(vc)), reach)
+    scale = max(vmax, float(np.hypot(vc[0], vc[1])), reach)
     scale = scale if scale > 0.0 else 1e-12
     return _RV(vmax, vc, reach, _RV_TOLERANCE * scale, scale)
 
@@ -287,7 +303,7 @@ def _in_rv(points: np.ndarray, rv: _RV, slack: float = 0.0) -> np.ndarray:
 
 def _stop_velocity(rv: _RV) -> np.ndarray:
     """The velocity reachable in one step closest to zero (2,) [m/s]."""
-    speed = float(_norm(rv.vc))
+    speed = float(np.hypot(rv.vc[0], rv.vc[1]))
     if speed <= rv.reach:
         return np.zeros(2)
     return rv.vc * ((speed - rv.reach) / speed)
@@ -301,7 +317,7 @@ def _goal_direction(position: np.ndarray, goal: np.ndarray, v_current: np.ndarra
     """Unit vector from the robot to the goal (2,). At the goal the direction
     is undefined: the current velocity's direction is used, or +x at rest."""
     for d in (goal - position, v_current):
-        n = float(_norm(d))
+        n = float(np.hypot(d[0], d[1]))
         if n > 0.0 and np.isfinite(n):
             return d / n
     return np.array([1.0, 0.0])
@@ -345,8 +361,10 @@ def velocity_obstacles(
         raise ValueError(f"horizon must be > 0, got {horizon!r}")
     inflated = r + _nonnegative(robot_radius, "robot_radius") + _nonnegative(margin, "margin")
     rel = c - p
-    d = np.hypot(rel[:, 0], rel[:, 1])  # positions may be far apart: no overflow
-    axis = _unit(rel, np.array([1.0, 0.0]))
+    # hypot: neither overflow for far obstacles nor underflow for a centre a
+    # hair from p, whose axis must still point at it.
+    d = np.hypot(rel[:, 0], rel[:, 1])
+    axis = np.where(d[:, None] > 0.0, rel / np.where(d > 0.0, d, 1.0)[:, None], np.array([1.0, 0.0]))
     with np.errstate(over="ignore"):  # d subnormal: the ratio saturates at 1 anyway
         ratio = np.clip(inflated / np.where(d > 0.0, d, 1.0), 0.0, 1.0)
     half = np.where(d > inflated, np.arcsin(ratio), np.pi / 2)
@@ -380,7 +398,7 @@ def _collision_time_kernel(
     b = x0x * wx + x0y * wy
     cr = x0x * wy - x0y * wx
     disc = a * (radius * radius) - cr * cr
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         entry = gap / (np.sqrt(np.maximum(disc, 0.0)) - b)
     entry = np.where(disc > 0.0, entry, np.inf)
     return np.where(b < 0.0, np.where(gap <= 0.0, 0.0, entry), np.inf)
@@ -578,10 +596,11 @@ def _disc_inside_some_cone(cones: Cones, centre: np.ndarray, radius: float, marg
     cr = np.abs(_cross(x0, w))
     d, rad = cones.distance, cones.radius
     gap = np.maximum((d - rad) * (d + rad), 0.0)
-    depth_cone = (rad * -b - np.sqrt(gap) * cr) / np.where(d > 0.0, d * d, 1.0)
+    d2 = d * d
+    depth_cone = (rad * -b - np.sqrt(gap) * cr) / np.where(d2 > 0.0, d2, 1.0)
     depth_half = -b / np.where(d > 0.0, d, 1.0)
     depth = np.where(cones.inside, depth_half, depth_cone)
-    ok = (d > 0.0) & (rad > 0.0) & ~cones.truncated & (b < 0.0)
+    ok = (d2 > 0.0) & (rad > 0.0) & ~cones.truncated & (b < 0.0)
     return bool(np.any(ok & (depth >= radius + margin)))
 
 
@@ -651,16 +670,17 @@ def _circle_circle(
     ex = rel / d[:, None]
     along = (r1 * r1 - r2 * r2 + d * d) / (2.0 * d)
     across = np.sqrt(np.maximum(r1 * r1 - along * along, 0.0))
-    pts = np.concatenate(
-        [c1 + along[:, None] * ex + across[:, None] * _perp(ex), c1 + along[:, None] * ex - across[:, None] * _perp(ex)]
-    )
+    foot, side = c1 + along[:, None] * ex, across[:, None] * _perp(ex)
+    pts = np.concatenate([foot + side, foot - side])
     c1, c2 = np.concatenate([c1, c1]), np.concatenate([c2, c2])
     n1 = _unit(pts - c1, np.concatenate([ex, ex]))
     n2 = _unit(pts - c2, -np.concatenate([ex, ex]))
     return pts, n1, n2
 
 
-def _nudged(points: np.ndarray, n1: np.ndarray, n2: np.ndarray, delta: float, along: np.ndarray | None = None) -> np.ndarray:
+def _nudged(
+    points: np.ndarray, n1: np.ndarray, n2: np.ndarray, delta: float, along: np.ndarray | None = None
+) -> np.ndarray:
     """Each vertex and one copy moved by ``delta`` into each of the four
     sectors its two curves make (directions +-n1 +-n2); for a vertex on a
     wedge edge also two copies along that edge, so a wedge of half-angle 0 (a
@@ -744,17 +764,6 @@ class _Scene(NamedTuple):
     lens: np.ndarray  # (E, 2) nudged RV-only candidates, for the fallback
 
 
-# Below this many static cones the binary-search prefilter does not pay.
-_FAN_MIN = 16
-# A direction counts as inside a static arc only this far from its ends: far
-# above the rounding of atan2 / asin, below the angle a nudge moves (about
-# 1e-10 rad at full speed), so nudged copies are still sorted by the arcs.
-_FAN_MARGIN = 1e-12  # [rad]
-# Nearly touching obstacles have half-angles near pi/2, where asin amplifies
-# rounding beyond the margin: they stay with the exact kernel only.
-_FAN_MAX_HALF_ANGLE = 1.5  # [rad]
-
-
 def _static_fan(cones: Cones) -> _Fan | None:
     sel = np.all(cones.apex == 0.0, axis=1) & ~cones.truncated & (cones.distance > 0.0) & (cones.radius > 0.0)
     sel &= cones.half_angle <= _FAN_MAX_HALF_ANGLE
@@ -804,10 +813,6 @@ def _free(points: np.ndarray, scene: _Scene) -> np.ndarray:
     return free
 
 
-# The covering prefilter pays only with many cones; it holds at most this many.
-_COVER_MIN, _COVER_SIZE = 48, 12
-
-
 def _covering_cones(cd: _ConeData, rv: _RV) -> _ConeData | None:
     """Greedy set cover of coarse RV samples by the cones of ``cd``."""
     n = cd.radius.shape[0]
@@ -848,7 +853,9 @@ def _build_scene(ghat: np.ndarray, rv: _RV, cones: Cones) -> _Scene:
     # RV lens: its two corners, the extremes of its arcs, and special points.
     pts, n1, n2 = _circle_circle(base_centre[:1], base_radius[:1], base_centre[1:], base_radius[1:], tol)
     special = np.stack([np.zeros(2), rv.vc, _stop_velocity(rv)])
-    lens = np.concatenate([_nudged(pts, n1, n2, delta), _arc_extremes(base_centre, base_radius, ghat, delta), special])
+    lens = np.concatenate(
+        [_nudged(pts, n1, n2, delta), _arc_extremes(base_centre, base_radius, ghat, delta), special]
+    )
 
     parts = [lens]
     n_lines, n_circles = curves.line_point.shape[0], curves.circle_radius.shape[0]

@@ -106,3 +106,18 @@ def test_chosen_velocity_is_outside_every_cone_whenever_rav_is_not_empty(scenari
         assert np.hypot(*d.chosen) <= sc.max_speed + 1e-9
         assert np.hypot(*(d.chosen - f.velocity)) <= sc.max_accel * cfg.sim.dt + 1e-9
     assert checked > 20
+
+
+def test_mv_at_rest_behind_a_wide_wall_turns_away_instead_of_standing_still():
+    """Zero velocity is safe but is not a way out: the wedge is widened (VOConfig.accept_stop)."""
+    from research.config import GoalConfig, RobotConfig, ScenarioConfig, SimConfig, VOConfig, WallConfig
+    from research.planners.velocity_obstacle import VOPlanner
+
+    sc = build_scenario(ScenarioConfig(
+        name="wall", robot=RobotConfig(start=[0.0, 0.0]), goal=GoalConfig(position=[3.0, 0.0]),
+        walls=[WallConfig(start=[0.8, -2.0], end=[0.8, 2.0], radius=0.1)], max_time=30.0,
+    ))
+    stand = simulate(sc, VOPlanner(VOConfig(accept_stop=True), "mv"), SimConfig(), np.random.default_rng(0))
+    turn = simulate(sc, VOPlanner(VOConfig(accept_stop=False), "mv"), SimConfig(), np.random.default_rng(0))
+    assert stand.outcome == "stuck" and np.allclose(stand.positions, sc.start)
+    assert turn.outcome == "reached" and turn.clearance.min() > 0

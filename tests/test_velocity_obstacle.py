@@ -34,11 +34,13 @@ def in_rv(v: np.ndarray, v_current: np.ndarray, max_speed: float, reach: float, 
 def angle_to(v: np.ndarray, direction: np.ndarray) -> np.ndarray:
     v = np.atleast_2d(v)
     cross = direction[0] * v[:, 1] - direction[1] * v[:, 0]
-    return np.arctan2(np.abs(cross), v @ direction)
+    # The zero velocity belongs to every wedge (atan2(0, -0.0) would be pi).
+    return np.where(np.all(v == 0.0, axis=1), 0.0, np.arctan2(np.abs(cross), v @ direction))
 
 
 def random_scene(rng: np.random.Generator, n: int, *, moving: bool, horizon: float, allow_inside: bool = False):
-    """A robot at the origin-ish among n discs; returns (position, cones, centers, radii, velocities)."""
+    """A robot near the origin among n discs within 3 m, kept outside them
+    unless ``allow_inside``. Returns (position (2,), cones)."""
     position = rng.uniform(-1.0, 1.0, 2)
     robot_radius = 0.2
     centers = position + rng.uniform(-3.0, 3.0, (n, 2))
@@ -152,8 +154,8 @@ def test_input_arrays_are_not_modified():
 
 def simulated_distances(cones: vo.Cones, v: np.ndarray, n_steps: int = 4000):
     """Min over a fine time grid of |(p - c_i) + t (v - u_i)|, t in (0, T],
-    T = horizon or, for inf, twice the time of closest approach (then the
-    distance only grows). Returns (K, N) min distances."""
+    T = horizon or, for inf, 2 (d + 1) / |w|, past twice the time of closest
+    approach (after which the distance only grows). Returns (K, N)."""
     x0 = -cones.relative_position[None, :, :]
     w = v[:, None, :] - cones.apex[None, :, :]
     speed = np.hypot(w[..., 0], w[..., 1])
@@ -185,6 +187,7 @@ def test_membership_matches_forward_simulation(horizon, moving):
 
 def test_membership_inside_matches_forward_simulation():
     rng = np.random.default_rng(7)
+    checked = 0
     for _ in range(10):
         position, cones = random_scene(rng, 5, moving=True, horizon=np.inf, allow_inside=True)
         cones = vo.velocity_obstacles(position, 1.0, position + cones.relative_position, cones.radius, cones.apex)
@@ -199,6 +202,8 @@ def test_membership_inside_matches_forward_simulation():
         d1 = np.hypot(*(x0[None] + step * w).transpose(2, 0, 1))
         clear = np.abs(d1 - d0) > 1e-7
         np.testing.assert_array_equal(closed[clear], (d1 < d0)[clear])
+        checked += int(clear.sum())
+    assert checked > 500
 
 
 def test_time_to_collision_matches_simulation():
@@ -254,8 +259,9 @@ def test_to_goal_is_fastest_safe_velocity_on_goal_ray(case):
     s = np.linspace(0.0, max_speed, 20001)
     v = s[:, None] * ghat
     ok = in_rv(v, v_current, max_speed, max_accel * dt, tol=0.0) & ~vo.in_union(v, cones)
-    assert not vo.in_union(choice.velocity[None], cones)[0]
     assert in_rv(choice.velocity, v_current, max_speed, max_accel * dt)[0]
+    if choice.fallback == "none" or vo.rav_samples(rv_grid(v_current, max_speed, max_accel * dt)[0], cones).size:
+        assert not vo.in_union(choice.velocity[None], cones)[0]
     if ok.any():
         assert choice.fallback == "none"
         ds = s[1] - s[0]
@@ -319,6 +325,34 @@ def test_max_velocity_is_fastest_safe_velocity_in_wedge(case):
         assert choice.fallback in ("none", "widened")
 
 
+@pytest.mark.parametrize("moving", [False, True])
+def test_max_velocity_in_crowds_matches_brute_force(moving):
+    # Enough cones for the static-arc and covering prefilters to take part.
+    rng = np.random.default_rng(400 + int(moving))
+    for _ in range(4):
+        position = np.zeros(2)
+        centers = rng.uniform(-12.0, 12.0, (150, 2))
+        centers = centers[np.hypot(*centers.T) > 1.0]
+        velocities = rng.normal(0.0, 0.3, centers.shape) if moving else np.zeros(centers.shape)
+        cones = vo.velocity_obstacles(position, 0.2, centers, rng.uniform(0.05, 0.3, centers.shape[0]), velocities)
+        goal = rng.uniform(-5.0, 5.0, 2)
+        max_speed, max_accel, dt = 1.0, 4.0, 0.25
+        v_current = rng.uniform(-0.3, 0.3, 2)
+        reach = max_accel * dt
+        ghat = (goal - position) / np.hypot(*(goal - position))
+        pts, _ = rv_grid(v_current, max_speed, reach, 201)
+        safe = ~vo.in_union(pts, cones)
+        for half_angle in (0.5, np.pi):
+            choice = vo.max_velocity(position, goal, v_current, max_speed, max_accel, dt, cones, half_angle=half_angle)
+            assert in_rv(choice.velocity, v_current, max_speed, reach)[0]
+            ok = safe & (angle_to(pts, ghat) <= half_angle)
+            if ok.any():
+                assert choice.fallback == "none"
+                assert choice.speed >= np.hypot(*pts[ok].T).max() - 1e-8
+            if safe.any():
+                assert not vo.in_union(choice.velocity[None], cones)[0]
+
+
 def test_max_velocity_tie_goes_to_smallest_angle():
     # Nothing in the way and RV is the disc |v| <= 1 around v_current = 0:
     # every velocity of speed 1 in the wedge is fastest; the goal direction
@@ -348,9 +382,16 @@ def test_max_velocity_optimum_at_a_crossing_of_two_cones():
     np.testing.assert_allclose(tg.velocity, [0.5, 0.0], atol=1e-8)
 
 
-def test_max_velocity_goes_around_a_blocking_disc():
-    # Disc on the goal line: MV takes the fastest edge of the cone, speed max_speed.
-    cones = static_disc_cones()
+@pytest.mark.parametrize("n_behind", [0, 30])
+def test_max_velocity_goes_around_a_blocking_disc(n_behind):
+    # Disc on the goal line: MV takes the fastest edge of the cone, speed
+    # max_speed, at 30 deg (the wedge edge at 57 deg is as fast but farther
+    # from the goal). Discs behind the robot switch on the static-arc prefilter.
+    angles = np.linspace(2.2, 4.0, n_behind)
+    behind = 5.0 * np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    centers = np.concatenate([[[2.0, 0.0]], behind])
+    radii = np.concatenate([[0.6], np.full(n_behind, 0.1)])
+    cones = vo.velocity_obstacles([0.0, 0.0], 0.3, centers, radii, np.zeros_like(centers), margin=0.1)
     choice = vo.max_velocity([0.0, 0.0], [4.0, 0.0], [0.0, 0.0], 1.0, 10.0, 1.0, cones, half_angle=1.0)
     assert choice.fallback == "none"
     assert choice.speed == pytest.approx(1.0, abs=1e-8)
@@ -388,6 +429,12 @@ def test_max_velocity_stop_is_a_candidate_unless_refused():
     assert moving.fallback == "widened"
     assert moving.speed == pytest.approx(1.0, abs=1e-8)
     assert not vo.in_union(moving.velocity[None], cones)[0]
+    # The same in every goal direction (the zero vector has no angle of its own).
+    for angle in np.linspace(-np.pi, np.pi, 9):
+        ghat = np.array([math.cos(angle), math.sin(angle)])
+        turned = vo.velocity_obstacles([0.0, 0.0], 0.0, [2.0 * ghat], [math.sqrt(3.0)], [[0.0, 0.0]])
+        stop = vo.max_velocity([0.0, 0.0], 4.0 * ghat, [0.0, 0.0], 1.0, 10.0, 1.0, turned, half_angle=0.3)
+        assert stop.fallback == "none" and stop.speed == 0.0
 
 
 def test_empty_rav_maximises_time_to_collision():
@@ -489,11 +536,12 @@ def test_robot_at_goal():
     for v_current in ([0.0, 0.0], [0.0, 0.4]):
         choices = both([0.0, 0.0], [0.0, 0.0], v_current, 1.0, 1.0, 1.0, cones)
         assert_finite_in_rv(choices, v_current, 1.0, 1.0)
-    # At rest the direction is +x, which the disc blocks: TG falls through.
-    tg = vo.to_goal([0.0, 0.0], [0.0, 0.0], [0.0, 0.0], 1.0, 1.0, 1.0, vo.velocity_obstacles(
-        [0.0, 0.0], 0.2, EMPTY2, EMPTY1, EMPTY2))
+    # The goal direction is undefined: +x at rest, else along v_current.
+    empty = vo.velocity_obstacles([0.0, 0.0], 0.2, EMPTY2, EMPTY1, EMPTY2)
+    tg = vo.to_goal([0.0, 0.0], [0.0, 0.0], [0.0, 0.0], 1.0, 1.0, 1.0, empty)
     np.testing.assert_allclose(tg.velocity, [1.0, 0.0])
     tg = vo.to_goal([0.0, 0.0], [0.0, 0.0], [0.0, 0.4], 1.0, 1.0, 1.0, cones)
+    assert tg.fallback == "none"
     np.testing.assert_allclose(tg.velocity / tg.speed, [0.0, 1.0])
 
 

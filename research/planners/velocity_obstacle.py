@@ -37,9 +37,12 @@ def choose_velocity(obs: Observation, cfg: VOConfig, strategy: str) -> tuple[np.
     cones = observation_cones(obs, cfg)
     args = (obs.position, obs.goal, obs.velocity, obs.max_speed, obs.max_accel, obs.dt, cones)
     if strategy == "tg":
-        choice = vo.to_goal(*args)
+        choice = vo.to_goal(*args, n_headings=cfg.n_headings, n_speeds=cfg.n_speeds)
     elif strategy == "mv":
-        choice = vo.max_velocity(*args, half_angle=cfg.half_angle, widen_step=cfg.widen_step)
+        choice = vo.max_velocity(
+            *args, half_angle=cfg.half_angle, widen_step=cfg.widen_step, accept_stop=cfg.accept_stop,
+            n_headings=cfg.n_headings, n_speeds=cfg.n_speeds,
+        )
     else:
         raise ValueError(f"VO strategy must be 'tg' or 'mv', got {strategy!r}")
     samples = vo.reachable_velocity_samples(
