@@ -14,11 +14,17 @@ Forces are dimensionless "field units" (the paper gives none); the gain
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass, field, fields, is_dataclass
 from typing import Any, Optional
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
+
+class ConfigError(ValueError):
+    """A config value that cannot be run; the message names the field, the
+    value and what is allowed. The CLI prints it as one line and exits 2."""
+
 
 # --------------------------------------------------------------------------
 # scenario group
@@ -282,16 +288,55 @@ def register_configs() -> None:
         cs.store(group="planner", name=f"base_{name}", node=schema)
 
 
+def _check_finite(obj: Any, prefix: str) -> None:
+    """Every float anywhere in a config dataclass is finite, except the VO
+    horizon, where +inf is the paper's untruncated cone."""
+    for f in fields(obj):
+        value, name = getattr(obj, f.name), f"{prefix}.{f.name}"
+        if is_dataclass(value):
+            _check_finite(value, name)
+        elif isinstance(value, float) and not math.isfinite(value):
+            if not (f.name == "horizon" and value == math.inf):
+                raise ConfigError(f"{name} must be a finite number, got {value}")
+
+
+def _check_positive(value: float | int, name: str) -> None:
+    if not value > 0:
+        raise ConfigError(f"{name} must be > 0, got {value}")
+
+
+def validate_run_config(cfg: RunConfig) -> None:
+    """Checks of the non-scenario groups (the scenario is checked by
+    research.scenario.build_scenario, which also expands it)."""
+    _check_finite(cfg.gains, "gains")
+    _check_finite(cfg.sim, "sim")
+    _check_finite(cfg.planner, "planner")
+    _check_positive(cfg.sim.dt, "sim.dt")
+    _check_positive(cfg.sim.stuck_window, "sim.stuck_window")
+    _check_positive(cfg.sim.max_steps, "sim.max_steps")
+    _check_positive(cfg.log.chunk_steps, "log.chunk_steps")
+    if cfg.gains.attraction not in ("eq13", "eq14"):
+        raise ConfigError(f"gains.attraction must be 'eq13' or 'eq14', got {cfg.gains.attraction!r}")
+    if cfg.gains.velocity_mode not in ("proportional", "unit"):
+        raise ConfigError(f"gains.velocity_mode must be 'proportional' or 'unit', got {cfg.gains.velocity_mode!r}")
+    for name in ("xi", "eta", "velocity_gain"):
+        if getattr(cfg.gains, name) < 0:
+            raise ConfigError(f"gains.{name} must be >= 0, got {getattr(cfg.gains, name)}")
+    for name in ("d_goal", "d_max", "repulsion_length"):
+        _check_positive(getattr(cfg.gains, name), f"gains.{name}")
+
+
 def to_run_config(cfg: DictConfig) -> RunConfig:
     """Turn a composed Hydra config into typed dataclasses, once."""
     obj = OmegaConf.to_object(cfg)
     if not isinstance(obj, RunConfig):
-        raise TypeError(f"the composed config is a {type(obj).__name__}, not a RunConfig")
+        raise ConfigError(f"the composed config is a {type(obj).__name__}, not a RunConfig")
     if not isinstance(obj.planner, PlannerConfig):
-        raise TypeError(
+        raise ConfigError(
             "planner config has no schema: a planner YAML must start with "
             "'defaults: [base_<family>]' (one of "
             + ", ".join(f"base_{n}" for n in PLANNER_SCHEMAS)
             + ")"
         )
+    validate_run_config(obj)
     return obj

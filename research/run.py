@@ -7,6 +7,7 @@ is self-contained: config.yaml, episode.rrd, metrics.json.
 
 from __future__ import annotations
 
+import os
 import shlex
 import sys
 from pathlib import Path
@@ -16,7 +17,7 @@ import numpy as np
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from research.config import RunConfig, register_configs, to_run_config
+from research.config import ConfigError, RunConfig, register_configs, to_run_config
 from research.metrics import episode_metrics, write_json_atomic
 from research.planners import build_planner
 from research.scenario import build_scenario
@@ -81,8 +82,15 @@ def summary_line(m: dict) -> str:
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
 def main(cfg: DictConfig) -> None:
     out_dir = Path(cfg.output_dir) if cfg.output_dir else Path(HydraConfig.get().runtime.output_dir)
-    typed = to_run_config(cfg)
-    metrics = run(typed, out_dir, OmegaConf.to_yaml(cfg, resolve=True))
+    try:
+        typed = to_run_config(cfg)
+        metrics = run(typed, out_dir, OmegaConf.to_yaml(cfg, resolve=True))
+    except ConfigError as err:
+        if os.environ.get("HYDRA_FULL_ERROR") == "1":
+            raise
+        # bad input: one line naming the field, no traceback, nothing written
+        print(f"error: {err}", file=sys.stderr)
+        sys.exit(2)
     print(summary_line(metrics))
     if typed.log.enabled:
         log = out_dir / typed.log.filename

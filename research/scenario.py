@@ -13,10 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from research.config import ScenarioConfig, WallConfig
+from research.config import ConfigError, ScenarioConfig, WallConfig
 
 
-class ScenarioError(ValueError):
+class ScenarioError(ConfigError):
     """A scenario that cannot be simulated; the message names the field."""
 
 

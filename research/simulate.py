@@ -21,7 +21,7 @@ from typing import Protocol
 
 import numpy as np
 
-from research.config import SimConfig
+from research.config import ConfigError, SimConfig
 from research.dynamics import integrate, limit_velocity
 from research.geometry import norm, swept_clearance
 from research.planners.base import Diagnostics, Observation, Planner
@@ -108,10 +108,10 @@ def observe(scenario: Scenario, t: float, dt: float, p, v, centers) -> Observati
 def step_count(scenario: Scenario, sim: SimConfig) -> int:
     """Control steps that fit in max_time; refuses more than sim.max_steps."""
     if not (math.isfinite(sim.dt) and sim.dt > 0.0):
-        raise ValueError(f"sim.dt must be a finite number > 0, got {sim.dt}")
+        raise ConfigError(f"sim.dt must be a finite number > 0, got {sim.dt}")
     n = math.ceil(scenario.max_time / sim.dt - 1e-9)
     if n > sim.max_steps:
-        raise ValueError(
+        raise ConfigError(
             f"scenario.max_time / sim.dt = {scenario.max_time} / {sim.dt} = {n} steps, "
             f"more than sim.max_steps = {sim.max_steps}"
         )
