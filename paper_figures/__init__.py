@@ -1,0 +1,18 @@
+"""The paper's figures, drawn from the run logs only.
+
+``python -m paper_figures [--runs runs] [--out runs/figures]`` regenerates
+every figure as PNG and PDF. Each module draws one figure or one group of
+figures, ``make(runs: sources.Runs) -> list[Made | Skipped]``, and reads the
+.rrd logs through ``research.logs`` (via ``paper_figures.sources``); none
+imports a planner or runs a simulation (tests/test_figures.py checks the
+imports of every module here).
+
+| module                    | figures | logs read |
+|---------------------------|---------|-----------|
+| fig01_03_velocity_space   | 1, 2, 3 | paper_5_1/iapf_mvvo (first "-> mvvo" step) |
+| fig04_forces              | 4       | paper_5_1/iapf |
+| fig05_07_problems         | 5, 6, 7 | gallery/{gravity_imbalance,local_minimum,oscillation}/{apf,iapf} |
+| fig09_11_trajectories     | 9, 11   | paper_5_1, paper_5_2: iapf, iapf_sa, iapf_mvvo, every seed |
+| fig10_12_bars             | 10, 12  | the same |
+| gallery_overview          | (extra) | gallery/*/* |
+"""

@@ -1,0 +1,135 @@
+"""Finding and reading the logs a figure needs, through ``research.logs`` only.
+
+A log that is missing or unreadable is never silently dropped: ``Runs``
+returns a note for it ("missing: paper_5_1/iapf_sa (no log)"), the figure
+draws the note, and ``python -m paper_figures`` prints it. ``load_run``'s
+``LogError`` (a truncated or unfinished file) is caught here and reported as
+a warning naming the path.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from research.logs import LogError, RunLog, find_runs, load_run, metrics_from_log
+
+LOG_NAME = "episode.rrd"
+
+
+@dataclass
+class Made:
+    """A rendered figure, and what it had to leave out."""
+
+    name: str
+    fig: Figure
+    notes: list[str] = field(default_factory=list)
+
+
+@dataclass
+class Skipped:
+    """A figure that could not be drawn at all, and why."""
+
+    name: str
+    reason: str
+
+
+class Runs:
+    """The runs/ tree: runs/<experiment>/<planner>/seed_<s>/episode.rrd and
+    runs/gallery/<scenario>/<planner>/episode.rrd. Logs are read once."""
+
+    def __init__(self, root: Path | str) -> None:
+        self.root = Path(root)
+        self._cache: dict[Path, RunLog | LogError] = {}
+        self.problems: list[str] = []  # every unreadable log, for the final report
+
+    def load(self, path: Path) -> RunLog | None:
+        """The run at path, or None after a warning if it cannot be read."""
+        path = Path(path)
+        if path not in self._cache:
+            try:
+                self._cache[path] = load_run(path)
+            except LogError as e:
+                self._cache[path] = e
+                message = f"unreadable log {path}: {e.reason}"
+                warnings.warn(message, stacklevel=2)
+                self.problems.append(message)
+        found = self._cache[path]
+        return None if isinstance(found, LogError) else found
+
+    def _folder_runs(self, folder: Path, what: str) -> tuple[list[RunLog], str | None]:
+        paths = find_runs(folder) if folder.is_dir() else []
+        runs = [r for r in (self.load(p) for p in paths) if r is not None]
+        runs.sort(key=lambda r: r.seed)
+        if runs:
+            bad = len(paths) - len(runs)
+            return runs, (f"{what}: {bad} of {len(paths)} logs unreadable, left out" if bad else None)
+        if paths:
+            return [], f"missing: {what} (unreadable log)"
+        if folder.is_dir() and any(folder.rglob(LOG_NAME + ".partial")):
+            return [], f"missing: {what} (run unfinished, only a .partial log)"
+        return [], f"missing: {what} (no log)"
+
+    def experiment(self, experiment: str, planner: str) -> tuple[list[RunLog], str | None]:
+        """Every readable seed of runs/<experiment>/<planner>/, by seed, and a
+        note (None when nothing is missing)."""
+        return self._folder_runs(self.root / experiment / planner, f"{experiment}/{planner}")
+
+    def gallery(self, scenario: str, planner: str) -> tuple[RunLog | None, str | None]:
+        """runs/gallery/<scenario>/<planner>/episode.rrd, or None and a note."""
+        runs, note = self._folder_runs(self.root / "gallery" / scenario / planner, f"{scenario}/{planner}")
+        return (runs[0] if runs else None), note
+
+
+# --------------------------------------------------------------------------
+# small facts about runs
+# --------------------------------------------------------------------------
+
+
+def metrics(run: RunLog) -> dict:
+    return metrics_from_log(run)
+
+
+def time_ran(run: RunLog) -> float:
+    """Time to goal if reached, else the time the episode ran [s]."""
+    return float(run.times[-1])
+
+
+def same_episode(runs: list[RunLog]) -> bool:
+    """True when every run has the same trajectory (a deterministic planner
+    over several seeds)."""
+    return all(r.positions.shape == runs[0].positions.shape and np.array_equal(r.positions, runs[0].positions)
+               for r in runs[1:])
+
+
+def representative(runs: list[RunLog]) -> RunLog:
+    """The run of median time to goal among the runs that reached it (the
+    lower median for an even count), or of median run time if none did."""
+    reached = [r for r in runs if r.outcome == "reached"] or runs
+    ordered = sorted(reached, key=lambda r: (time_ran(r), r.seed))
+    return ordered[(len(ordered) - 1) // 2]
+
+
+def moving_obstacles(run: RunLog) -> np.ndarray:
+    """Indices of the obstacles that move during the run."""
+    p = run.obstacle_positions
+    return np.flatnonzero(np.linalg.norm(p[-1] - p[0], axis=1) > 1e-6)
+
+
+def first_event(run: RunLog, arrow: str) -> tuple[int, str] | None:
+    """The first event whose text contains arrow (e.g. "-> mvvo")."""
+    for step, text in run.events:
+        if arrow in text:
+            return step, text
+    return None
+
+
+def outcome_text(run: RunLog) -> str:
+    t = time_ran(run)
+    if run.outcome == "reached":
+        return f"reached in {t:.1f} s"
+    return f"{run.outcome} after {t:.1f} s"
