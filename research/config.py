@@ -181,6 +181,11 @@ class SAConfig:
     # with 1.0 m, median 61 s; with 0.5 m, median 90 s).
     candidate_radius: float = 1.0
     reach_tolerance: float = 0.05  # [m] the robot has reached its SA waypoint
+    # [m] a candidate's straight segment must keep this clearance from every
+    # obstacle. The robot reaches a waypoint still moving (up to
+    # sqrt(2 a tol) = 0.32 m/s) and the acceleration limit carries it up to
+    # v^2 / 2a = 0.05 m past it before it turns: 0.15 m covers that with room.
+    clearance_margin: float = 0.15
     max_iterations: int = 60  # a bound on one escape: back to IAPF after this many
     grid_resolution: float = 0.1  # [m] spacing of the |F_avg| grid over the workspace
 
@@ -190,7 +195,9 @@ class HybridConfig:
     """When IAPF-MVVO returns from MVVO to IAPF (the paper's Fig. 8 is missing)."""
 
     min_dwell: float = 1.0  # [s] hysteresis: stay in MVVO at least this long
-    # [m] and until the robot is this far from where it was trapped
+    # [m] and until the robot is this far from where it was trapped, and this
+    # much closer to the goal than it was there: a robot that has only
+    # side-stepped the trap would fall back into it under IAPF.
     leave_distance: float = 0.5
 
 

@@ -73,3 +73,16 @@ def test_iapf_sa_is_reproducible_with_a_fixed_seed_and_varies_across_seeds():
     np.testing.assert_array_equal(a.positions, b.positions)
     assert a.events == b.events
     assert a.positions.shape != c.positions.shape or not np.array_equal(a.positions, c.positions)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_iapf_sa_does_not_collide_in_a_tight_u(seed):
+    """Regression: the robot reaches SA waypoints still moving; without the
+    candidate clearance margin it was carried into a wall (seed 1 hit one at 3.8 s)."""
+    walls = "[{start:[1.0,-1.0],end:[1.0,1.0]},{start:[1.0,1.0],end:[-1.0,1.0]},{start:[1.0,-1.0],end:[-1.0,-1.0]}]"
+    _, cfg = compose_run(["scenario=u_trap", "planner=iapf_sa", f"seed={seed}", f"scenario.walls={walls}",
+                          "scenario.robot.start=[0.0,0.0]", "scenario.max_time=25"])
+    planner = IAPFSA(cfg.gains, cfg.planner.stuck, cfg.planner.sa)
+    ep = simulate(build_scenario(cfg.scenario), planner, cfg.sim, np.random.default_rng(seed), seed=seed)
+    assert ep.outcome != "collision" and ep.clearance.min() > 0.0
+    assert any(mode == "sa" for _, mode, _ in ep.events)  # it did anneal in there

@@ -16,8 +16,9 @@ Choices the paper leaves open (documented in SAConfig):
 - |F_avg| of eq. 17 is the mean |F| over a square grid of spacing
   ``grid_resolution`` covering the workspace bounds, excluding grid points
   inside an (inflated) obstacle, with the obstacles where they are at t = 0.
-- Candidates inside an inflated obstacle, or whose straight segment from the
-  robot crosses one, are infeasible: rejected without the eq. 18 draw.
+- Candidates whose straight segment from the robot comes closer than
+  ``clearance_margin`` to an obstacle are infeasible: rejected without the
+  eq. 18 draw.
 - The temperature restarts at T_0 for every escape.
 All randomness comes from the run's generator, held in the planner state.
 """
@@ -102,12 +103,13 @@ def draw_in_disc(rng: np.random.Generator, center: np.ndarray, radius: float) ->
     return center + r * np.array([math.cos(a), math.sin(a)])
 
 
-def segment_is_free(p: np.ndarray, q: np.ndarray, centers, radii, robot_radius: float) -> bool:
-    """The straight move p -> q keeps the robot disc off every obstacle disc."""
+def segment_is_free(p: np.ndarray, q: np.ndarray, centers, radii, robot_radius: float, margin: float = 0.0) -> bool:
+    """The straight move p -> q keeps the robot disc more than ``margin`` [m]
+    off every obstacle disc."""
     if centers.shape[0] == 0:
         return True
     clear = swept_clearance(p - centers, np.broadcast_to(q - p, centers.shape), 1.0, radii + robot_radius)
-    return bool(np.all(clear > 0.0))
+    return bool(np.all(clear > margin))
 
 
 def seek(position: np.ndarray, target: np.ndarray, max_speed: float, max_accel: float, dt: float) -> np.ndarray:
@@ -187,7 +189,9 @@ class IAPFSA:
             if escaped or a.iterations >= self.sa.max_iterations:
                 return self._leave(obs, state, ESCAPED if escaped else SA_BUDGET)
             candidate = draw_in_disc(state.rng, point, self.sa.candidate_radius)
-            feasible = segment_is_free(point, candidate, obs.obstacle_centers, obs.obstacle_radii, obs.radius)
+            feasible = segment_is_free(
+                point, candidate, obs.obstacle_centers, obs.obstacle_radii, obs.radius, self.sa.clearance_margin
+            )
             if feasible:
                 candidate_cost = float(self._cost(obs, candidate[None, :], state.f_avg)[0])
                 p_accept = acceptance_probability(candidate_cost, a.cost, a.temperature)

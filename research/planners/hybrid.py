@@ -5,11 +5,13 @@ section 3.4.2 fires: local minimum or oscillation). Its flowchart (Fig. 8),
 and with it the way back, is missing; the rule here (documented in
 HybridConfig) is: return to IAPF ("escaped") once all of
 1. the robot has been in MVVO at least ``min_dwell`` seconds,
-2. it is at least ``leave_distance`` from the point where it was trapped, and
-3. the goal direction is safe again: the full-speed velocity straight at the
+2. it is at least ``leave_distance`` from the point where it was trapped,
+3. it is at least ``leave_distance`` closer to the goal than it was there (a
+   robot that has only side-stepped the trap would fall back into it), and
+4. the goal direction is safe again: the full-speed velocity straight at the
    goal lies outside every velocity obstacle (eq. 3),
-hold. 1 and 2 are the hysteresis that keeps the mode from chattering at the
-trap; 3 means IAPF's attraction now points along a free line.
+hold. 1-3 are the hysteresis that keeps the mode from chattering at the
+trap; 4 means IAPF's attraction now points along a free line.
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ class HybridState:
     stuck: StuckState
     trapped_at: np.ndarray | None  # (2,) [m] where MVVO was engaged
     mvvo_since: float  # [s]
+    trapped_distance: float = float("inf")  # [m] distance to the goal where it was trapped
 
 
 @dataclass(frozen=True)
@@ -71,11 +74,14 @@ class IAPFMVVO:
             stuck, reason = detector.update(state.stuck, obs.position)
             if reason is None:
                 return self._iapf(obs, replace(state, stuck=stuck), None)
-            trapped = HybridState("mvvo", stuck, obs.position, obs.time)
+            distance = float(np.hypot(*(obs.goal - obs.position)))
+            trapped = HybridState("mvvo", stuck, obs.position, obs.time, distance)
             return self._mvvo(obs, trapped, reason)
+        leave = self.hybrid.leave_distance
         left = (
             obs.time - state.mvvo_since >= self.hybrid.min_dwell
-            and np.hypot(*(obs.position - state.trapped_at)) >= self.hybrid.leave_distance
+            and np.hypot(*(obs.position - state.trapped_at)) >= leave
+            and np.hypot(*(obs.goal - obs.position)) <= state.trapped_distance - leave
             and goal_direction_is_safe(obs, self.vo_cfg)
         )
         if left:
