@@ -37,15 +37,18 @@ def test_5_1_iapf_stuck_while_both_hybrids_reach_without_collision():
     _, _, mvvo = episode("two_static", "iapf_mvvo")
     m = episode_metrics(mvvo)
     assert m["outcome"] == "reached" and m["collisions"] == 0 and m["min_clearance"] > 0
-    sa_times = []
+    sa = []
     for seed in range(3):
-        _, _, sa = episode("two_static", "iapf_sa", seed)
-        ms = episode_metrics(sa)
+        ms = episode_metrics(episode("two_static", "iapf_sa", seed)[2])
         assert ms["outcome"] == "reached" and ms["collisions"] == 0, seed
         assert ms["time_in_mode"]["sa"] > 0  # it did anneal
-        sa_times.append(ms["time_to_goal"])
-    # the paper: IAPF-MVVO in about a third of IAPF-SA's time, on a shorter path
-    assert m["time_to_goal"] < 0.6 * np.median(sa_times)
+        sa.append(ms)
+    m_iapf = episode_metrics(episode("two_static", "iapf")[2])
+    # the paper: IAPF-MVVO in about a third of IAPF-SA's time, on a much
+    # shorter path, passing closest to an obstacle
+    assert m["time_to_goal"] < 0.6 * np.median([x["time_to_goal"] for x in sa])
+    assert m["path_length"] < 0.6 * np.median([x["path_length"] for x in sa])
+    assert m["min_clearance"] < min(x["min_clearance"] for x in sa) and m["min_clearance"] < m_iapf["min_clearance"]
 
 
 def test_5_1_mvvo_engages_on_a_local_minimum_and_returns_to_iapf_once():
