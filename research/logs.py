@@ -108,6 +108,7 @@ class RunLog:
     events: list[tuple[int, str]]
     properties: dict[str, str | int | float]
     config_yaml: str
+    collisions: list[tuple[int, str]] = ()  # (step, "collision with obstacle i ...") from events/collision
 
     @property
     def n_steps(self) -> int:
@@ -348,11 +349,14 @@ def load_run(path: Path | str) -> RunLog:
     vo = _vo_frames(store)
     sa = _sa_frames(store)
 
-    events = []
-    found = store.temporal(R.EVENTS, "TextLog:text")
-    if found is not None:
-        for step, texts in zip(found[0], found[1].to_pylist()):
-            events.extend((int(step), t) for t in texts)
+    def texts(entity: str) -> list[tuple[int, str]]:
+        found = store.temporal(entity, "TextLog:text")
+        if found is None:
+            return []
+        return [(int(step), t) for step, ts in zip(found[0], found[1].to_pylist()) for t in ts]
+
+    events = texts(R.EVENTS)
+    collisions = texts(R.COLLISIONS)
 
     _readonly(steps, times, positions, velocities, clearance, distance, mode_index)
     _readonly(obstacle_positions, radii, from_wall, goal)
@@ -386,6 +390,7 @@ def load_run(path: Path | str) -> RunLog:
         events=events,
         properties=properties,
         config_yaml=config_yaml,
+        collisions=collisions,
     )
 
 
@@ -479,3 +484,18 @@ def find_runs(root: Path | str, filename: str = "episode.rrd") -> list[Path]:
     """Every finished run log under ``root``, sorted (partial files, named
     ``<filename>.partial``, are not matched)."""
     return sorted(p for p in Path(root).rglob(filename) if p.is_file())
+
+
+def load_runs(root: Path | str, filename: str = "episode.rrd") -> list[RunLog]:
+    """Every readable run under ``root``. An unreadable log (LogError) and an
+    unfinished run (only a ``.partial`` log) are skipped with a warning that
+    names them, never silently."""
+    runs = []
+    for path in find_runs(root, filename):
+        try:
+            runs.append(load_run(path))
+        except LogError as err:
+            warnings.warn(f"skipping unreadable run log {path}: {err.reason}", stacklevel=2)
+    for partial in sorted(Path(root).rglob(filename + ".partial")):
+        warnings.warn(f"skipping unfinished run {partial.parent} (only {partial.name})", stacklevel=2)
+    return runs

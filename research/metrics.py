@@ -15,7 +15,7 @@ import numpy as np
 
 METRIC_KEYS = (
     "planner", "scenario", "seed", "outcome", "reached", "time_to_goal", "sim_time",
-    "path_length", "min_clearance", "collisions", "steps", "mode_switches",
+    "path_length", "min_clearance", "collisions", "collision_step", "steps", "mode_switches",
     "time_in_mode", "step_compute_us",
 )
 
@@ -40,7 +40,8 @@ def compute_metrics(
     decision and is not counted in time_in_mode); compute_us (K,) or None.
     - path_length: sum of |p_{k+1} - p_k| [m];
     - min_clearance: min of clearance, negative means penetration [m];
-    - collisions: frames in contact (clearance < 0);
+    - collisions: frames in contact (clearance < 0); collision_step: the
+      first of them (the step whose motion made contact), None if none;
     - mode_switches: changes of mode between consecutive decisions;
     - time_in_mode: dt times the decisions taken in each mode [s];
     - step_compute_us: median planner wall time per step [us], the only
@@ -63,6 +64,7 @@ def compute_metrics(
         "path_length": float(np.sum(np.linalg.norm(np.diff(positions, axis=0), axis=1))),
         "min_clearance": min_clear if math.isfinite(min_clear) else None,
         "collisions": int(np.count_nonzero(clearance < 0.0)),
+        "collision_step": int(np.flatnonzero(clearance < 0.0)[0]) if np.any(clearance < 0.0) else None,
         "steps": steps,
         "mode_switches": int(np.count_nonzero(np.diff(decided))) if steps > 1 else 0,
         "time_in_mode": {m: float(c) * dt for m, c in zip(modes, counts)},

@@ -48,6 +48,7 @@ Entity paths (the constants below; ``research.logs`` reads them back)
 | `series/sa/cost`            | Scalars            | SA frames            | C of the current SA point (eq. 17) |
 | `series/sa/accepted`        | Scalars            | SA, candidate drawn  | 1 if the candidate was accepted, else 0 |
 | `events/mode`               | TextLog            | frames with an event | "iapf -> mvvo: local_minimum", level INFO |
+| `events/collision`          | TextLog            | the contact frame    | "collision with obstacle i ...: overlap ... m", level WARN |
 | `run/config`                | TextDocument       | static               | the resolved config YAML (text/plain) |
 | `run/result`                | AnyValues          | static, at close     | outcome, steps, planner, scenario, seed, dt |
 | `__properties/run`          | recording property | static               | planner, scenario, seed, dt, modes (a,b), robot_radius, goal_tolerance, max_speed, max_accel, + the caller's |
@@ -117,6 +118,7 @@ SERIES_SA_TEMPERATURE = "series/sa/temperature"
 SERIES_SA_COST = "series/sa/cost"
 SERIES_SA_ACCEPTED = "series/sa/accepted"
 EVENTS = "events/mode"
+COLLISIONS = "events/collision"
 CONFIG = "run/config"
 RESULT = "run/result"
 PROPERTIES_NAME = "run"  # rec.send_property(PROPERTIES_NAME, ...) stores it at PROPERTIES
@@ -258,7 +260,7 @@ def default_blueprint(scenario: Scenario) -> rrb.Blueprint:
                 rrb.TimeSeriesView(name="mode", contents=[f"/{SERIES_MODE}"]),
                 rrb.TimeSeriesView(name="forces", contents=["/series/force/**"]),
                 rrb.TimeSeriesView(name="simulated annealing", contents=["/series/sa/**"]),
-                rrb.TextLogView(name="events", contents=[f"/{EVENTS}"]),
+                rrb.TextLogView(name="events", contents=[f"/{EVENTS}", f"/{COLLISIONS}"]),
             ),
             column_shares=[2, 2, 1],
         ),
@@ -437,6 +439,11 @@ class Recorder:
                 "dt": float(episode.dt),
             }
             rec.log(RESULT, _any_values(result), static=True)
+            if episode.collision is not None:
+                step, _, text = episode.collision
+                rec.set_time(STEP, sequence=int(step))
+                rec.set_time(SIM_TIME, duration=np.timedelta64(round(step * episode.dt * 1e9), "ns"))
+                rec.log(COLLISIONS, rr.TextLog(text, level="WARN"))
             rec.flush()
             rec.disconnect()  # writes the footer
         except BaseException:

@@ -7,6 +7,7 @@ is self-contained: config.yaml, episode.rrd, metrics.json.
 
 from __future__ import annotations
 
+import logging
 import os
 import shlex
 import sys
@@ -21,9 +22,21 @@ from research.config import ConfigError, RunConfig, register_configs, to_run_con
 from research.metrics import episode_metrics, write_json_atomic
 from research.planners import build_planner
 from research.scenario import build_scenario
-from research.simulate import simulate, step_count
+from research.simulate import check_time_step, simulate, step_count
 
 register_configs()
+log = logging.getLogger(__name__)
+
+
+def warn_about(scenario) -> None:
+    """Allowed but worth a word: VO's guarantee assumes the robot can outrun."""
+    speeds = np.hypot(*scenario.obstacle_velocities.T) if scenario.n_obstacles else np.zeros(0)
+    fast = np.flatnonzero(speeds > scenario.max_speed)
+    if fast.size:
+        log.warning(
+            "obstacle(s) %s move faster than the robot's max_speed %.3g m/s (up to %.3g m/s): "
+            "VO safety is not guaranteed", fast.tolist(), scenario.max_speed, float(speeds.max()),
+        )
 
 
 def run(cfg: RunConfig, out_dir: Path, config_yaml: str) -> dict:
@@ -32,7 +45,10 @@ def run(cfg: RunConfig, out_dir: Path, config_yaml: str) -> dict:
     episode finished: files are written under temporary names and renamed."""
     scenario = build_scenario(cfg.scenario)
     planner = build_planner(cfg.planner, cfg.gains)
-    step_count(scenario, cfg.sim)  # refuse an impossible step count before writing anything
+    # refuse an impossible step count or a tunnelling dt before writing anything
+    step_count(scenario, cfg.sim)
+    check_time_step(scenario, cfg.sim)
+    warn_about(scenario)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(cfg.seed)
@@ -61,6 +77,8 @@ def run(cfg: RunConfig, out_dir: Path, config_yaml: str) -> dict:
         if recorder is not None:
             recorder.abort()
         raise
+    if episode.collision is not None:
+        log.warning("%s/%s seed %d: %s", planner.name, scenario.name, cfg.seed, episode.collision[2])
     metrics = episode_metrics(episode)
     config_path = out_dir / "config.yaml"
     tmp = config_path.with_name("config.yaml.partial")
@@ -82,9 +100,13 @@ def summary_line(m: dict) -> str:
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
 def main(cfg: DictConfig) -> None:
     out_dir = Path(cfg.output_dir) if cfg.output_dir else Path(HydraConfig.get().runtime.output_dir)
+    # output_dir is where, not what: leave it out of the logged config so the
+    # same config and seed give the same log wherever it is written
+    logged = cfg.copy()
+    logged.output_dir = None
     try:
         typed = to_run_config(cfg)
-        metrics = run(typed, out_dir, OmegaConf.to_yaml(cfg, resolve=True))
+        metrics = run(typed, out_dir, OmegaConf.to_yaml(logged, resolve=True))
     except ConfigError as err:
         if os.environ.get("HYDRA_FULL_ERROR") == "1":
             raise

@@ -64,6 +64,8 @@ class Episode:
     positions, velocities (K+1, 2); clearance, distance_to_goal, times (K+1,);
     mode_index (K+1,) int (the last frame repeats the last mode);
     compute_us (K,) planner wall time per step [us]; events: (step, mode, reason).
+    collision: None, or (step, obstacle index, text) of the contact that ended
+    the episode, the text naming the obstacle and the overlap.
     """
 
     scenario: str
@@ -80,6 +82,7 @@ class Episode:
     mode_index: np.ndarray
     compute_us: np.ndarray
     events: list[tuple[int, str, str]] = field(default_factory=list)
+    collision: tuple[int, int, str] | None = None
 
     @property
     def steps(self) -> int:
@@ -103,6 +106,25 @@ def observe(scenario: Scenario, t: float, dt: float, p, v, centers) -> Observati
         obstacle_groups=scenario.obstacle_groups,
         bounds=scenario.bounds,
     )
+
+
+def check_time_step(scenario: Scenario, sim: SimConfig) -> None:
+    """Refuse a dt so large that one step crosses an obstacle (tunnelling):
+    the robot at max_speed plus the obstacle's own speed must cover less than
+    the obstacle's diameter per step, or a planner decides only on either side
+    of it. (The swept collision check would still catch the contact.)"""
+    if scenario.n_obstacles == 0:
+        return
+    speeds = scenario.max_speed + np.hypot(*scenario.obstacle_velocities.T)
+    ratio = speeds * sim.dt / (2.0 * scenario.obstacle_radii)
+    i = int(np.argmax(ratio))
+    if ratio[i] >= 1.0:
+        limit = float(np.min(2.0 * scenario.obstacle_radii / speeds))
+        raise ConfigError(
+            f"sim.dt = {sim.dt} s is too large: one step at max_speed covers {speeds[i] * sim.dt:.3f} m relative to "
+            f"obstacle {i}, more than its diameter {2 * scenario.obstacle_radii[i]:.3f} m (tunnelling); "
+            f"use sim.dt < {limit:.4g} s"
+        )
 
 
 def step_count(scenario: Scenario, sim: SimConfig) -> int:
@@ -148,6 +170,7 @@ def simulate(
     state = planner.reset(observe(scenario, 0.0, dt, p, v, centers), rng)
     best_distance, best_time = dist[0], 0.0
     outcome = "timeout"
+    collision = None
 
     for k in range(n_steps):
         t = k * dt
@@ -177,6 +200,12 @@ def simulate(
 
         if clear[-1] < 0.0:
             outcome = "collision"
+            i = int(np.argmin(swept))
+            kind = "wall disc" if scenario.from_wall[i] else "obstacle"
+            collision = (k + 1, i, (
+                f"collision with {kind} {i} (radius {scenario.obstacle_radii[i]:.3f} m) during step {k} -> {k + 1} "
+                f"(t = {t:.2f} .. {t_next:.2f} s): overlap {-swept[i]:.4f} m, robot speed {np.hypot(*v_new):.3f} m/s"
+            ))
             break
         if dist[-1] <= scenario.goal_tolerance:
             outcome = "reached"
@@ -203,6 +232,7 @@ def simulate(
         mode_index=np.array(modes_idx + [last_mode], dtype=np.int64),
         compute_us=np.array(compute_us),
         events=events,
+        collision=collision,
     )
     if sink is not None:
         k = episode.steps

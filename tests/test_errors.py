@@ -22,6 +22,11 @@ CASES = [
     (["+scenario.walls=[{start:[0,0],end:[0,0],radius:0.1}]"], "zero length"),
     (["sim.dt=0.0001", "sim.max_steps=1000"], "sim.max_steps"),
     (["gains.attraction=eq99"], "gains.attraction"),
+    (["sim.dt=3.0"], "tunnelling"),  # 0.5 m/s * 3 s = 1.5 m > the 1.2 m discs of two_static
+    (["scenario.obstacles=[{center:[nan,0.0],radius:0.3}]"], "scenario.obstacles[0].center"),
+    (["scenario.obstacles=[{center:[0.0,2.0],radius:-0.3}]"], "scenario.obstacles[0].radius"),
+    (["scenario.bounds=[1.0,1.0,0.0,0.0]"], "scenario.bounds"),
+    (["scenario.robot.start_velocity=[3.0,0.0]"], "start_velocity"),
 ]
 
 
@@ -51,3 +56,21 @@ def test_unknown_planner_lists_the_options():
     res = subprocess.run([sys.executable, "-m", "research.run", "planner=nope"], cwd=ROOT, capture_output=True, text=True)
     assert res.returncode != 0
     assert "iapf_mvvo" in res.stderr and "nope" in res.stderr
+
+
+def test_unknown_scenario_and_gains_list_the_options():
+    for override, option in (("scenario=nope", "two_static"), ("gains=nope", "iapf_mvvo")):
+        res = subprocess.run([sys.executable, "-m", "research.run", override], cwd=ROOT, capture_output=True, text=True)
+        assert res.returncode != 0 and "nope" in res.stderr and option in res.stderr
+
+
+def test_obstacles_faster_than_the_robot_are_allowed_with_a_warning(tmp_path):
+    res = subprocess.run(
+        [sys.executable, "-m", "research.run", "planner=iapf", "log.enabled=false", f"output_dir={tmp_path}",
+         "scenario.obstacles=[{center:[0.0,3.0],radius:0.3,velocity:[0.9,0.0]}]"],
+        cwd=ROOT, capture_output=True, text=True,
+    )
+    assert res.returncode == 0, res.stderr
+    out = res.stdout + res.stderr
+    assert "faster than the robot" in out and "VO safety is not guaranteed" in out
+    assert (tmp_path / "metrics.json").exists()
