@@ -5,6 +5,7 @@ defaults:
   - scenario: two_static
   - planner: iapf_mvvo
   - gains: ${planner}    # the gains file named after the planner
+  - family: null         # family=NAME draws the scenario from conf/family/NAME.yaml and the seed
   - experiment: null     # experiment=NAME picks one of conf/experiment/ (a sweep)
 
 seed: 0                  # the run's np.random.Generator seed (SA is the only stochastic planner)

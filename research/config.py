@@ -85,6 +85,40 @@ class ScenarioConfig:
 
 
 # --------------------------------------------------------------------------
+# family group: procedural scenarios (research/families.py)
+# --------------------------------------------------------------------------
+
+
+@dataclass
+class FamilyConfig:
+    """A procedural scenario family, drawn from the run's seed by
+    research.families.generate. One schema for all families; each family
+    reads the fields it needs."""
+
+    name: str = "random_clutter"  # one of FAMILIES
+    size: float = 10.0  # [m] side of the square workspace, the scale of the hand-made scenarios
+    n_obstacles: int = 12  # discs of random_clutter, crossing and crowd
+    # random_clutter only: the fraction of the box covered by the discs
+    # (which never overlap, so it is sum(pi r^2) / size^2). Overrides
+    # n_obstacles. Random sequential packing jams near 0.5.
+    density: Optional[float] = None
+    radius_min: float = 0.2  # [m] as large as the robot
+    radius_max: float = 0.6  # [m] the paper-like layouts' discs
+    speed_min: float = 0.1  # [m/s] moving obstacles
+    speed_max: float = 0.4  # [m/s] below the robot's max_speed, so it can get away
+    robot_radius: float = 0.2  # [m] RobotConfig's default
+    max_speed: float = 0.5  # [m/s]
+    max_accel: float = 1.0  # [m/s^2]
+    goal_tolerance: float = 0.1  # [m]
+    clearance: float = 0.3  # [m] min free space kept around start and goal
+    corridor_width: float = 1.0  # [m] corridor: free width between the wall surfaces
+    # [s] None: 3 * |goal - start| / max_speed + 20 s (research.families.default_max_time).
+    max_time: Optional[float] = None
+    max_attempts: int = 200  # layouts drawn before InfeasibleFamily
+
+
+
+# --------------------------------------------------------------------------
 # gains group: the potential-field constants
 # --------------------------------------------------------------------------
 
@@ -199,6 +233,12 @@ class HybridConfig:
     # much closer to the goal than it was there: a robot that has only
     # side-stepped the trap would fall back into it under IAPF.
     leave_distance: float = 0.5
+    # [s] IAPF -> MVVO also when IAPF's own command would hit an obstacle
+    # within this time (IAPF ignores obstacle velocities); 0 disables it (the
+    # paper's hybrid, which switches only when stuck). 1 s: at 0.5 m/s plus an
+    # obstacle at 0.4 m/s that is 0.9 m of warning, several times the 0.125 m
+    # the robot needs to brake.
+    safety_horizon: float = 1.0
 
 
 @dataclass
@@ -275,6 +315,9 @@ class LogConfig:
 @dataclass
 class RunConfig:
     scenario: ScenarioConfig = MISSING
+    # When set (family=NAME), the scenario is drawn from this family with the
+    # run's seed and `scenario` is not used.
+    family: Optional[FamilyConfig] = None
     planner: Any = MISSING
     gains: GainsConfig = MISSING
     sim: SimConfig = field(default_factory=SimConfig)
@@ -291,6 +334,7 @@ def register_configs() -> None:
     cs.store(name="base_config", node=RunConfig)
     cs.store(group="scenario", name="base_scenario", node=ScenarioConfig)
     cs.store(group="gains", name="base_gains", node=GainsConfig)
+    cs.store(group="family", name="base_family", node=FamilyConfig)
     for name, schema in PLANNER_SCHEMAS.items():
         cs.store(group="planner", name=f"base_{name}", node=schema)
 

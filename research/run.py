@@ -43,7 +43,12 @@ def run(cfg: RunConfig, out_dir: Path, config_yaml: str) -> dict:
     """Simulate one episode, write its log and metrics into ``out_dir``, and
     return the metrics. Nothing is written that looks like a result unless the
     episode finished: files are written under temporary names and renamed."""
-    scenario = build_scenario(cfg.scenario)
+    if cfg.family is not None:
+        from research.families import generate
+
+        scenario = build_scenario(generate(cfg.family, cfg.seed))
+    else:
+        scenario = build_scenario(cfg.scenario)
     planner = build_planner(cfg.planner, cfg.gains)
     # refuse an impossible step count or a tunnelling dt before writing anything
     step_count(scenario, cfg.sim)

@@ -99,3 +99,21 @@ def test_user_scenario_with_a_wrong_key_is_rejected_by_the_schema(tmp_path):
     assert res.returncode != 0
     assert "max_tme" in res.stderr
     assert not (tmp_path / "metrics.json").exists()
+
+
+FAMILY_FILES = sorted(p.stem for p in (CONF / "family").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("family", FAMILY_FILES)
+def test_every_family_file_composes_and_generates(family):
+    from research.families import FAMILIES, generate
+
+    assert family in FAMILIES
+    _, cfg = compose_run([f"family={family}", "seed=1"])
+    assert cfg.family.name == family
+    assert build_scenario(generate(cfg.family, cfg.seed)).name == f"{family}_1"
+
+
+def test_a_wrong_family_key_is_rejected():
+    with pytest.raises(ConfigCompositionException, match="n_obstacle"):
+        compose_run(["family=crowd", "family.n_obstacle=3"])

@@ -2,16 +2,27 @@
 
 The paper switches to MVVO when the robot is "trapped" (the stuck detector of
 section 3.4.2 fires: local minimum or oscillation). Its flowchart (Fig. 8),
-and with it the way back, is missing; the rule here (documented in
-HybridConfig) is: return to IAPF ("escaped") once all of
+and with it the way back, is missing; the rules here are documented in
+HybridConfig.
+
+IAPF -> MVVO when
+- the stuck detector fires ("local_minimum" or "oscillation"): the paper's
+  switch; or
+- IAPF's own velocity command would hit an obstacle (moving ones included)
+  within ``safety_horizon`` seconds ("collision_risk"). This one is ours: the
+  potential field ignores obstacle velocities and steered into a disc moving
+  towards the robot in our crossing scenes. ``safety_horizon = 0`` switches
+  it off and leaves the paper's hybrid.
+
+MVVO -> IAPF ("escaped") once all of
 1. the robot has been in MVVO at least ``min_dwell`` seconds,
-2. it is at least ``leave_distance`` from the point where it was trapped,
-3. it is at least ``leave_distance`` closer to the goal than it was there (a
-   robot that has only side-stepped the trap would fall back into it), and
-4. the goal direction is safe again: the full-speed velocity straight at the
-   goal lies outside every velocity obstacle (eq. 3),
-hold. 1-3 are the hysteresis that keeps the mode from chattering at the
-trap; 4 means IAPF's attraction now points along a free line.
+2. IAPF's command is safe again (no collision within ``safety_horizon``),
+3. the goal direction is safe: the full-speed velocity straight at the goal
+   lies outside every velocity obstacle (eq. 3), and
+4. after a trap: the robot is at least ``leave_distance`` from the point where
+   it was trapped and that much closer to the goal than it was there (a robot
+   that has only side-stepped the trap would fall back into it).
+1 and 4 are the hysteresis that keeps the mode from chattering.
 """
 
 from __future__ import annotations
@@ -25,24 +36,32 @@ from research import velocity_obstacle as vo
 from research.config import GainsConfig, HybridConfig, StuckConfig, VOConfig
 from research.geometry import unit
 from research.planners.apf import field_step
-from research.planners.base import Diagnostics, Observation
+from research.planners.base import Diagnostics, Forces, Observation
 from research.planners.velocity_obstacle import choose_velocity, observation_cones
 from research.stuck import StuckDetector, StuckState
 
 ESCAPED = "escaped"
+COLLISION_RISK = "collision_risk"
 
 
-def goal_direction_is_safe(obs: Observation, cfg: VOConfig) -> bool:
+def goal_direction_is_safe(obs: Observation, cones: "vo.Cones") -> bool:
     """The velocity max_speed * unit(p_G - p_R) is outside the VO union (eq. 3)."""
     v = obs.max_speed * unit(obs.goal - obs.position)
-    return not bool(vo.in_union(v[None, :], observation_cones(obs, cfg))[0])
+    return not bool(vo.in_union(v[None, :], cones)[0])
+
+
+def collides_within(command: np.ndarray, cones: "vo.Cones", horizon: float) -> bool:
+    """Holding ``command`` would enter an inflated obstacle within ``horizon`` [s]."""
+    if horizon <= 0.0 or cones.n == 0:
+        return False
+    return bool(vo.time_to_collision(command[None, :], cones)[0] < horizon)
 
 
 @dataclass(frozen=True)
 class HybridState:
     mode: str
     stuck: StuckState
-    trapped_at: np.ndarray | None  # (2,) [m] where MVVO was engaged
+    trapped_at: np.ndarray | None  # (2,) [m] where MVVO was engaged by a trap; None after a collision risk
     mvvo_since: float  # [s]
     trapped_distance: float = float("inf")  # [m] distance to the goal where it was trapped
 
@@ -60,30 +79,37 @@ class IAPFMVVO:
     def reset(self, obs: Observation, rng: np.random.Generator) -> HybridState:
         return HybridState("iapf", StuckDetector(self.stuck_cfg, obs.dt).reset(obs.position), None, 0.0)
 
-    def _iapf(self, obs: Observation, state: HybridState, event: str | None):
-        command, forces = field_step(obs, self.gains)
-        return command, state, Diagnostics("iapf", command, forces=forces, event=event)
-
     def _mvvo(self, obs: Observation, state: HybridState, event: str | None):
         command, picture = choose_velocity(obs, self.vo_cfg, "mv")
         return command, state, Diagnostics("mvvo", command, vo=picture, event=event)
 
     def step(self, obs: Observation, state: HybridState):
         detector = StuckDetector(self.stuck_cfg, obs.dt)
+        horizon = self.hybrid.safety_horizon
+        command, forces = field_step(obs, self.gains)
+        cones = observation_cones(obs, self.vo_cfg) if (horizon > 0.0 or state.mode == "mvvo") else None
+        risky = cones is not None and collides_within(command, cones, horizon)
+
         if state.mode == "iapf":
             stuck, reason = detector.update(state.stuck, obs.position)
-            if reason is None:
-                return self._iapf(obs, replace(state, stuck=stuck), None)
-            distance = float(np.hypot(*(obs.goal - obs.position)))
-            trapped = HybridState("mvvo", stuck, obs.position, obs.time, distance)
-            return self._mvvo(obs, trapped, reason)
+            if reason is not None:
+                distance = float(np.hypot(*(obs.goal - obs.position)))
+                return self._mvvo(obs, HybridState("mvvo", stuck, obs.position, obs.time, distance), reason)
+            if risky:
+                return self._mvvo(obs, HybridState("mvvo", stuck, None, obs.time), COLLISION_RISK)
+            return command, replace(state, stuck=stuck), Diagnostics("iapf", command, forces=forces)
+
         leave = self.hybrid.leave_distance
-        left = (
-            obs.time - state.mvvo_since >= self.hybrid.min_dwell
-            and np.hypot(*(obs.position - state.trapped_at)) >= leave
+        past_trap = state.trapped_at is None or (
+            np.hypot(*(obs.position - state.trapped_at)) >= leave
             and np.hypot(*(obs.goal - obs.position)) <= state.trapped_distance - leave
-            and goal_direction_is_safe(obs, self.vo_cfg)
         )
-        if left:
-            return self._iapf(obs, HybridState("iapf", detector.reset(obs.position), None, 0.0), ESCAPED)
+        if (
+            obs.time - state.mvvo_since >= self.hybrid.min_dwell
+            and not risky
+            and past_trap
+            and goal_direction_is_safe(obs, cones)
+        ):
+            back = HybridState("iapf", detector.reset(obs.position), None, 0.0)
+            return command, back, Diagnostics("iapf", command, forces=forces, event=ESCAPED)
         return self._mvvo(obs, state, None)

@@ -1,0 +1,21 @@
+# @package _global_
+# The safety record: every planner on every procedural family (obstacles at
+# constant velocity, below the robot's max_speed), 20 seeds each, two jobs at
+# a time.
+#   python -m research.run -m experiment=safety
+#   python -m research.summary runs/safety
+# Runs land in runs/safety/<family>/<planner>/seed_<seed>/.
+defaults:
+  - override /hydra/launcher: joblib
+
+hydra:
+  launcher:
+    n_jobs: 2
+  sweep:
+    dir: runs/safety
+    subdir: ${family.name}/${planner.name}/seed_${seed}
+  sweeper:
+    params:
+      family: random_clutter,crossing,crowd,traps,corridor
+      planner: apf,iapf,iapf_sa,iapf_mvvo,vo_tg,vo_mv
+      seed: range(0,20)

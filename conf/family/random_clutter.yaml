@@ -1,0 +1,6 @@
+# Procedural family (research/families.py): the scenario is drawn from the run's seed.
+# python -m research.run family=random_clutter seed=N
+defaults:
+  - base_family
+
+name: random_clutter

@@ -1,0 +1,58 @@
+"""The safety record on the procedural families, and the summary of a sweep.
+
+Obstacles in the families keep a constant velocity below the robot's
+max_speed: there IAPF-MVVO must never collide (docs/results.md reports the
+full record of `experiment=safety`; this runs a few seeds of it)."""
+
+import numpy as np
+import pytest
+
+from research.families import FAMILIES, generate
+from research.metrics import episode_metrics
+from research.planners import build_planner
+from research.run import run
+from research.scenario import build_scenario
+from research.simulate import simulate
+from research.summary import family_of, summarise
+from tests.conftest import compose_run
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_iapf_mvvo_never_collides_in_the_families(family):
+    _, cfg = compose_run(["planner=iapf_mvvo", f"family={family}"])
+    planner = build_planner(cfg.planner, cfg.gains)
+    for seed in range(4):
+        sc = build_scenario(generate(cfg.family, seed))
+        assert np.all(np.hypot(*sc.obstacle_velocities.T) < sc.max_speed) if sc.n_obstacles else True
+        m = episode_metrics(simulate(sc, planner, cfg.sim, np.random.default_rng(seed), seed=seed))
+        assert m["collisions"] == 0, (family, seed, m)
+
+
+def test_the_paper_hybrid_without_the_safety_trigger_can_collide_with_a_crossing_disc():
+    """What HybridConfig.safety_horizon is for: with it off (the paper's
+    switch on "stuck" only) IAPF steers into a disc coming at the robot."""
+    _, cfg = compose_run(["planner=iapf_mvvo", "family=crossing", "planner.hybrid.safety_horizon=0"])
+    sc = build_scenario(generate(cfg.family, 9))
+    ep = simulate(sc, build_planner(cfg.planner, cfg.gains), cfg.sim, np.random.default_rng(9), seed=9)
+    assert ep.outcome == "collision" and ep.collision is not None
+
+
+def test_a_family_run_names_its_scenario_after_the_family_and_seed(tmp_path):
+    cfg, typed = compose_run(["planner=iapf", "family=crossing", "seed=5", "log.enabled=true"])
+    m = run(typed, tmp_path, "family: crossing\nseed: 5\n")
+    assert m["scenario"] == "crossing_5"
+    assert family_of("crossing_5") == "crossing" and family_of("two_static") == "two_static"
+
+
+def test_summary_counts_outcomes_and_lists_collisions(tmp_path):
+    for planner, scenario in (("apf", "gravity_imbalance"), ("iapf", "gravity_imbalance")):
+        _, typed = compose_run([f"planner={planner}", f"scenario={scenario}"])
+        run(typed, tmp_path / planner, f"{planner} {scenario}\n")
+    (tmp_path / "unfinished").mkdir()
+    (tmp_path / "unfinished" / "episode.rrd.partial").write_bytes(b"")
+    table, lines, n = summarise(tmp_path)
+    assert n == 2
+    assert "| gravity_imbalance | apf | 1 | 0 | 1 | 0 | 0 |" in table
+    assert "| gravity_imbalance | iapf | 1 | 1 | 0 | 0 | 0 |" in table
+    assert any("apf on gravity_imbalance" in x and "collision with obstacle 0" in x for x in lines)
+    assert any("unfinished" in x for x in lines)
