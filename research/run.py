@@ -121,7 +121,9 @@ def main(cfg: DictConfig) -> None:
     print(summary_line(metrics))
     if typed.log.enabled:
         log = out_dir / typed.log.filename
-        print(f"log: {log}\nopen it with: rerun {shlex.quote(str(log))}")
+        viewer = Path(sys.executable).parent / "rerun"  # the viewer installed next to this Python
+        viewer_cmd = shlex.quote(os.path.relpath(viewer)) if viewer.exists() else "rerun"
+        print(f"log: {log}\nopen it with: {viewer_cmd} {shlex.quote(os.path.relpath(log))}")
     sys.stdout.flush()
 
 
