@@ -109,6 +109,7 @@ class RunLog:
     properties: dict[str, str | int | float]
     config_yaml: str
     collisions: list[tuple[int, str]] = ()  # (step, "collision with obstacle i ...") from events/collision
+    scenario_yaml: str | None = None  # run/scenario: the scenario as simulated
 
     @property
     def n_steps(self) -> int:
@@ -391,6 +392,7 @@ def load_run(path: Path | str) -> RunLog:
         properties=properties,
         config_yaml=config_yaml,
         collisions=collisions,
+        scenario_yaml=_static_value(store, R.SCENARIO, "TextDocument:text"),
     )
 
 

@@ -50,6 +50,7 @@ Entity paths (the constants below; ``research.logs`` reads them back)
 | `events/mode`               | TextLog            | frames with an event | "iapf -> mvvo: local_minimum", level INFO |
 | `events/collision`          | TextLog            | the contact frame    | "collision with obstacle i ...: overlap ... m", level WARN |
 | `run/config`                | TextDocument       | static               | the resolved config YAML (text/plain) |
+| `run/scenario`              | TextDocument       | static               | the scenario as simulated (a family's drawn layout included) |
 | `run/result`                | AnyValues          | static, at close     | outcome, steps, planner, scenario, seed, dt |
 | `__properties/run`          | recording property | static               | planner, scenario, seed, dt, modes (a,b), robot_radius, goal_tolerance, max_speed, max_accel, + the caller's |
 
@@ -120,6 +121,7 @@ SERIES_SA_ACCEPTED = "series/sa/accepted"
 EVENTS = "events/mode"
 COLLISIONS = "events/collision"
 CONFIG = "run/config"
+SCENARIO = "run/scenario"
 RESULT = "run/result"
 PROPERTIES_NAME = "run"  # rec.send_property(PROPERTIES_NAME, ...) stores it at PROPERTIES
 PROPERTIES = "__properties/run"
@@ -291,6 +293,7 @@ class Recorder:
         modes: tuple[str, ...],
         properties: dict[str, str | int | float],
         config_yaml: str,
+        scenario_yaml: str | None = None,
         recording_id: str,
         application_id: str = "research",
         chunk_steps: int = 2000,
@@ -338,6 +341,8 @@ class Recorder:
         self.rec.send_recording_name(f"{props['planner']}/{scenario.name}/{props['seed']}")
         self.rec.send_property(PROPERTIES_NAME, _any_values(props))
         self.rec.log(CONFIG, rr.TextDocument(config_yaml, media_type=rr.MediaType.TEXT), static=True)
+        if scenario_yaml is not None:
+            self.rec.log(SCENARIO, rr.TextDocument(scenario_yaml, media_type=rr.MediaType.TEXT), static=True)
         self.dt = float(props["dt"])
         self._log_scenery()
 

@@ -46,9 +46,10 @@ def run(cfg: RunConfig, out_dir: Path, config_yaml: str) -> dict:
     if cfg.family is not None:
         from research.families import generate
 
-        scenario = build_scenario(generate(cfg.family, cfg.seed))
+        scenario_cfg = generate(cfg.family, cfg.seed)
     else:
-        scenario = build_scenario(cfg.scenario)
+        scenario_cfg = cfg.scenario
+    scenario = build_scenario(scenario_cfg)
     planner = build_planner(cfg.planner, cfg.gains)
     # refuse an impossible step count or a tunnelling dt before writing anything
     step_count(scenario, cfg.sim)
@@ -73,6 +74,7 @@ def run(cfg: RunConfig, out_dir: Path, config_yaml: str) -> dict:
                 "dt": cfg.sim.dt,
             },
             config_yaml=config_yaml,
+            scenario_yaml=OmegaConf.to_yaml(OmegaConf.structured(scenario_cfg)),
             recording_id=recording_id_for(config_yaml),
             chunk_steps=cfg.log.chunk_steps,
         )

@@ -37,11 +37,21 @@ def test_the_paper_hybrid_without_the_safety_trigger_can_collide_with_a_crossing
     assert ep.outcome == "collision" and ep.collision is not None
 
 
-def test_a_family_run_names_its_scenario_after_the_family_and_seed(tmp_path):
+def test_a_family_run_logs_the_drawn_scenario_named_after_family_and_seed(tmp_path):
+    from omegaconf import OmegaConf
+
+    from research.config import ScenarioConfig
+    from research.logs import load_run
+
     cfg, typed = compose_run(["planner=iapf", "family=crossing", "seed=5", "log.enabled=true"])
     m = run(typed, tmp_path, "family: crossing\nseed: 5\n")
     assert m["scenario"] == "crossing_5"
     assert family_of("crossing_5") == "crossing" and family_of("two_static") == "two_static"
+    # the log holds the drawn layout: it rebuilds the same scenario
+    logged = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(ScenarioConfig), load_run(tmp_path / "episode.rrd").scenario_yaml))
+    again, original = build_scenario(logged), build_scenario(generate(typed.family, 5))
+    np.testing.assert_array_equal(again.obstacle_centers, original.obstacle_centers)
+    np.testing.assert_array_equal(again.obstacle_velocities, original.obstacle_velocities)
 
 
 def test_summary_counts_outcomes_and_lists_collisions(tmp_path):
