@@ -48,7 +48,7 @@ def test_a_family_run_logs_the_drawn_scenario_named_after_family_and_seed(tmp_pa
     assert m["scenario"] == "crossing_5"
     assert family_of("crossing_5") == "crossing" and family_of("two_static") == "two_static"
     # the log holds the drawn layout: it rebuilds the same scenario
-    logged = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(ScenarioConfig), load_run(tmp_path / "episode.rrd").scenario_yaml))
+    logged = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(ScenarioConfig), OmegaConf.create(load_run(tmp_path / "episode.rrd").scenario_yaml)))
     again, original = build_scenario(logged), build_scenario(generate(typed.family, 5))
     np.testing.assert_array_equal(again.obstacle_centers, original.obstacle_centers)
     np.testing.assert_array_equal(again.obstacle_velocities, original.obstacle_velocities)
