@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from research.config import ConfigError, ScenarioConfig, WallConfig
+from research.geometry import norm
 
 
 class ScenarioError(ConfigError):
@@ -136,7 +137,9 @@ def build_scenario(cfg: ScenarioConfig) -> Scenario:
     r = np.array(radii, dtype=float).reshape(-1)
     u = np.array(velocities, dtype=float).reshape(-1, 2)
 
-    clearance = np.linalg.norm(c - start, axis=1) - r - radius
+    # the same arithmetic as the loop's collision check (research.simulate),
+    # so a start the validator accepts is never a contact there
+    clearance = norm(start - c) - (r + radius)
     if np.any(clearance < 0.0):
         i = int(np.argmin(clearance))
         raise ScenarioError(
