@@ -22,6 +22,19 @@ def compose_run(overrides: list[str] | None = None, config_dir: Path = CONF):
     return cfg, to_run_config(cfg)
 
 
+class Frames:
+    """A simulation sink that keeps every frame (to check diagnostics)."""
+
+    def __init__(self):
+        self.frames = []
+
+    def record(self, frame):
+        self.frames.append(frame)
+
+    def close(self, episode):
+        pass
+
+
 @pytest.fixture
 def compose_config():
     return compose_run

@@ -9,20 +9,9 @@ from research.metrics import episode_metrics
 from research.planners import build_planner
 from research.scenario import build_scenario
 from research.simulate import simulate
-from tests.conftest import compose_run
+from tests.conftest import Frames, compose_run
 
 
-class Frames:
-    """A sink that keeps every frame (for checking diagnostics)."""
-
-    def __init__(self):
-        self.frames = []
-
-    def record(self, frame):
-        self.frames.append(frame)
-
-    def close(self, episode):
-        pass
 
 
 def episode(scenario, planner, seed=0, sink=None, overrides=()):
