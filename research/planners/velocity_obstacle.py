@@ -19,11 +19,6 @@ from research.config import VOConfig
 from research.planners.base import Diagnostics, Observation, VODiagnostics
 
 
-def _rotate(v: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    c, s = np.cos(angle)[:, None], np.sin(angle)[:, None]
-    return np.column_stack([c[:, 0] * v[:, 0] - s[:, 0] * v[:, 1], s[:, 0] * v[:, 0] + c[:, 0] * v[:, 1]])
-
-
 def observation_cones(obs: Observation, cfg: VOConfig) -> "vo.Cones":
     """The VO of every obstacle seen from the robot (eq. 1-2)."""
     return vo.velocity_obstacles(
@@ -50,10 +45,11 @@ def choose_velocity(obs: Observation, cfg: VOConfig, strategy: str) -> tuple[np.
     )
     to_goal = obs.goal - obs.position
     goal_angle = math.atan2(to_goal[1], to_goal[0]) if np.any(to_goal) else 0.0
+    edges = cones.edge_directions()
     diag = VODiagnostics(
         apex=cones.apex,
-        left=_rotate(cones.axis, cones.half_angle),
-        right=_rotate(cones.axis, -cones.half_angle),
+        left=edges[:, 0],
+        right=edges[:, 1],
         rav=vo.rav_samples(samples, cones),
         goal_angle=goal_angle,
         half_angle=float(choice.half_angle_used),
