@@ -79,8 +79,8 @@ class IAPFMVVO:
     def reset(self, obs: Observation, rng: np.random.Generator) -> HybridState:
         return HybridState("iapf", StuckDetector(self.stuck_cfg, obs.dt).reset(obs.position), None, 0.0)
 
-    def _mvvo(self, obs: Observation, state: HybridState, event: str | None):
-        command, picture = choose_velocity(obs, self.vo_cfg, "mv")
+    def _mvvo(self, obs: Observation, state: HybridState, event: str | None, cones: "vo.Cones | None"):
+        command, picture = choose_velocity(obs, self.vo_cfg, "mv", cones)
         return command, state, Diagnostics("mvvo", command, vo=picture, event=event)
 
     def step(self, obs: Observation, state: HybridState):
@@ -94,9 +94,9 @@ class IAPFMVVO:
             stuck, reason = detector.update(state.stuck, obs.position)
             if reason is not None:
                 distance = float(np.hypot(*(obs.goal - obs.position)))
-                return self._mvvo(obs, HybridState("mvvo", stuck, obs.position, obs.time, distance), reason)
+                return self._mvvo(obs, HybridState("mvvo", stuck, obs.position, obs.time, distance), reason, cones)
             if risky:
-                return self._mvvo(obs, HybridState("mvvo", stuck, None, obs.time), COLLISION_RISK)
+                return self._mvvo(obs, HybridState("mvvo", stuck, None, obs.time), COLLISION_RISK, cones)
             return command, replace(state, stuck=stuck), Diagnostics("iapf", command, forces=forces)
 
         leave = self.hybrid.leave_distance
@@ -112,4 +112,4 @@ class IAPFMVVO:
         ):
             back = HybridState("iapf", detector.reset(obs.position), None, 0.0)
             return command, back, Diagnostics("iapf", command, forces=forces, event=ESCAPED)
-        return self._mvvo(obs, state, None)
+        return self._mvvo(obs, state, None, cones)

@@ -27,9 +27,13 @@ def observation_cones(obs: Observation, cfg: VOConfig) -> "vo.Cones":
     )
 
 
-def choose_velocity(obs: Observation, cfg: VOConfig, strategy: str) -> tuple[np.ndarray, VODiagnostics]:
-    """One VO decision with the given strategy ("tg" or "mv") and its picture."""
-    cones = observation_cones(obs, cfg)
+def choose_velocity(
+    obs: Observation, cfg: VOConfig, strategy: str, cones: "vo.Cones | None" = None
+) -> tuple[np.ndarray, VODiagnostics]:
+    """One VO decision with the given strategy ("tg" or "mv") and its picture.
+    ``cones``: this observation's cones, if the caller has built them already."""
+    if cones is None:
+        cones = observation_cones(obs, cfg)
     args = (obs.position, obs.goal, obs.velocity, obs.max_speed, obs.max_accel, obs.dt, cones)
     if strategy == "tg":
         choice = vo.to_goal(*args, n_headings=cfg.n_headings, n_speeds=cfg.n_speeds)
