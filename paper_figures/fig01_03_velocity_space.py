@@ -24,7 +24,7 @@ import math
 
 import matplotlib.pyplot as plt
 import numpy as np
-import yaml
+from omegaconf import OmegaConf
 from matplotlib.axes import Axes
 from matplotlib.patches import Circle, Polygon, Rectangle
 
@@ -53,7 +53,8 @@ class Step:
         self.reach = float(run.properties["max_accel"]) * run.dt  # radius of the accel circle [m/s]
         g = run.goal - self.p
         self.goal_dir = g / np.linalg.norm(g)
-        self.config = yaml.safe_load(run.config_yaml) or {}
+        # OmegaConf (a declared dependency) parses the logged config YAML
+        self.config = OmegaConf.to_container(OmegaConf.create(run.config_yaml)) or {}
         vo = (self.config.get("planner") or {}).get("vo") or {}
         self.margin = float(vo.get("margin", 0.0))
         self.n_headings = int(vo.get("n_headings", 72))
