@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from research.config import GainsConfig, GoalConfig, ObstacleConfig, RobotConfig, ScenarioConfig, SimConfig
-from research.metrics import episode_metrics
+from research.metrics import METRIC_KEYS, episode_metrics
 from research.planners.apf import APF, IAPF
 from research.planners.base import Diagnostics
 from research.scenario import build_scenario
@@ -44,6 +44,7 @@ class Constant:
 def test_straight_run_without_obstacles_has_path_length_equal_to_distance():
     ep = simulate(scenario(), IAPF(GainsConfig()), SimConfig(dt=0.05), np.random.default_rng(0))
     m = episode_metrics(ep)
+    assert tuple(m) == METRIC_KEYS  # the documented metrics.json keys, in order
     assert m["outcome"] == "reached"
     # it stops within the goal tolerance, on the straight line
     assert m["path_length"] == pytest.approx(5.0 - np.hypot(*(ep.positions[-1] - [5.0, 0.0])), abs=1e-9)
