@@ -20,7 +20,7 @@ from hydra import compose, initialize_config_dir
 from research.config import register_configs, to_run_config
 from research.metrics import episode_metrics
 from research.planners import build_planner
-from research.recording import Recorder, recording_id_for
+from research.recording import Recorder
 from research.scenario import build_scenario
 from research.simulate import simulate
 
@@ -33,9 +33,8 @@ def episode_seconds(cfg, logged: bool, out: Path) -> tuple[float, dict]:
     t0 = time.perf_counter()
     sink = None
     if logged:
-        sink = Recorder(out / "episode.rrd", scenario=scenario, modes=tuple(planner.modes),
-                        properties={"planner": planner.name, "seed": cfg.seed, "dt": cfg.sim.dt},
-                        config_yaml=f"bench {planner.name}", recording_id=recording_id_for(f"bench {planner.name}"))
+        sink = Recorder.for_run(out / "episode.rrd", scenario=scenario, planner=planner, seed=cfg.seed,
+                                dt=cfg.sim.dt, config_yaml=f"bench {planner.name}")
     episode = simulate(scenario, planner, cfg.sim, np.random.default_rng(cfg.seed), seed=cfg.seed, sink=sink)
     return time.perf_counter() - t0, episode_metrics(episode)
 

@@ -410,6 +410,24 @@ class Recorder:
             rec.log(path, rr.SeriesLines(colors=[color], names=[label], interpolation_mode=interp), static=True)
         rec.log(SERIES_SA_ACCEPTED, rr.SeriesPoints(colors=[SA_WAYPOINT_COLOR], names=["accepted"]), static=True)
 
+    @classmethod
+    def for_run(
+        cls, path: Path, *, scenario: Scenario, planner, seed: int, dt: float, config_yaml: str,
+        scenario_yaml: str | None = None, chunk_steps: int = 2000,
+    ) -> "Recorder":
+        """The recorder of one run of ``planner`` (its name and modes), with the
+        run properties and a recording id derived from the config text."""
+        return cls(
+            path,
+            scenario=scenario,
+            modes=tuple(planner.modes),
+            properties={"planner": planner.name, "scenario": scenario.name, "seed": seed, "dt": dt},
+            config_yaml=config_yaml,
+            scenario_yaml=scenario_yaml,
+            recording_id=recording_id_for(config_yaml),
+            chunk_steps=chunk_steps,
+        )
+
     # -- the sink ----------------------------------------------------------
 
     def record(self, frame) -> None:

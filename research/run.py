@@ -61,21 +61,16 @@ def run(cfg: RunConfig, out_dir: Path, config_yaml: str) -> dict:
 
     recorder = None
     if cfg.log.enabled:
-        from research.recording import Recorder, recording_id_for
+        from research.recording import Recorder
 
-        recorder = Recorder(
+        recorder = Recorder.for_run(
             out_dir / cfg.log.filename,
             scenario=scenario,
-            modes=tuple(planner.modes),
-            properties={
-                "planner": planner.name,
-                "scenario": scenario.name,
-                "seed": cfg.seed,
-                "dt": cfg.sim.dt,
-            },
+            planner=planner,
+            seed=cfg.seed,
+            dt=cfg.sim.dt,
             config_yaml=config_yaml,
             scenario_yaml=OmegaConf.to_yaml(OmegaConf.structured(scenario_cfg)),
-            recording_id=recording_id_for(config_yaml),
             chunk_steps=cfg.log.chunk_steps,
         )
     try:
