@@ -479,7 +479,21 @@ def metrics_from_log(run: RunLog) -> dict:
         mode_index=run.mode_index,
         modes=run.modes,
         compute_us=None,
+        **_bound(run.properties),
     )
+
+
+def _bound(properties: dict) -> dict:
+    """compute_metrics' bound arguments from a log's run properties (logs
+    written before the bound existed have none: no ratios)."""
+    length = properties.get("optimal_path_length")
+    if length is None or (isinstance(length, float) and math.isnan(length)):
+        return {"bound_length": None, "bound_kind": "none", "max_speed": properties.get("max_speed")}
+    return {
+        "bound_length": float(length),
+        "bound_kind": str(properties.get("optimal_path_kind", "none")),
+        "max_speed": float(properties["max_speed"]),
+    }
 
 
 def find_runs(root: Path | str, filename: str = "episode.rrd") -> list[Path]:

@@ -23,6 +23,7 @@ Entity paths (the constants below; ``research.logs`` reads them back)
 | `world/robot`               | Points2D           | every frame          | robot position, radius = robot radius |
 | `world/obstacles`           | Points2D           | every frame          | one point per disc, scenario order; red, wall discs dark red |
 | `world/path`                | LineStrips2D       | static, at close     | the whole path p_0 .. p_K |
+| `world/optimal_path`        | LineStrips2D       | static               | the physical limit's path (tangent points; its arcs as chords), thin grey |
 | `world/forces/attractive`   | Arrows2D           | frames with forces   | F_att at the robot [field units] |
 | `world/forces/repulsive`    | Arrows2D           | frames with forces   | F_rep at the robot |
 | `world/forces/total`        | Arrows2D           | frames with forces   | F = F_att + F_rep (eq. 8) |
@@ -52,7 +53,7 @@ Entity paths (the constants below; ``research.logs`` reads them back)
 | `run/config`                | TextDocument       | static               | the resolved config YAML (text/plain) |
 | `run/scenario`              | TextDocument       | static               | the scenario as simulated (a family's drawn layout included) |
 | `run/result`                | AnyValues          | static, at close     | outcome, steps, planner, scenario, seed, dt |
-| `__properties/run`          | recording property | static               | planner, scenario, seed, dt, modes (a,b), robot_radius, goal_tolerance, max_speed, max_accel, + the caller's |
+| `__properties/run`          | recording property | static               | planner, scenario, seed, dt, modes (a,b), robot_radius, goal_tolerance, max_speed, max_accel, optimal_path_length (NaN: none), optimal_path_kind |
 
 "Decision frames" are frames 0..K-1; the last frame K (no diagnostics) logs
 the world, `velocity/current`, `velocity/limits/accel` and the series but no
@@ -94,6 +95,7 @@ GOAL = "world/goal"
 ROBOT = "world/robot"
 OBSTACLES = "world/obstacles"
 PATH = "world/path"
+OPTIMAL_PATH = "world/optimal_path"
 FORCES = {
     "attractive": "world/forces/attractive",
     "repulsive": "world/forces/repulsive",
@@ -149,6 +151,7 @@ SA_CANDIDATE_COLOR = (190, 110, 255)
 SA_WAYPOINT_COLOR = (255, 0, 255)
 GREY = (140, 140, 140)
 PATH_COLOR = (255, 225, 150)
+OPTIMAL_COLOR = (200, 200, 200)  # the lower-bound path: a thin light line under the real one
 
 
 def recording_id_for(config_yaml: str) -> str:
@@ -413,20 +416,35 @@ class Recorder:
     @classmethod
     def for_run(
         cls, path: Path, *, scenario: Scenario, planner, seed: int, dt: float, config_yaml: str,
-        scenario_yaml: str | None = None, chunk_steps: int = 2000,
+        scenario_yaml: str | None = None, chunk_steps: int = 2000, bound=None,
     ) -> "Recorder":
         """The recorder of one run of ``planner`` (its name and modes), with the
-        run properties and a recording id derived from the config text."""
-        return cls(
+        run properties and a recording id derived from the config text.
+        ``bound``: the scenario's ``research.metrics.PathBound``, logged as
+        the properties optimal_path_length (NaN: none) and optimal_path_kind,
+        and drawn at ``world/optimal_path``."""
+        props = {"planner": planner.name, "scenario": scenario.name, "seed": seed, "dt": dt}
+        if bound is not None:
+            props["optimal_path_length"] = math.nan if bound.length is None else float(bound.length)
+            props["optimal_path_kind"] = bound.kind
+        recorder = cls(
             path,
             scenario=scenario,
             modes=tuple(planner.modes),
-            properties={"planner": planner.name, "scenario": scenario.name, "seed": seed, "dt": dt},
+            properties=props,
             config_yaml=config_yaml,
             scenario_yaml=scenario_yaml,
             recording_id=recording_id_for(config_yaml),
             chunk_steps=chunk_steps,
         )
+        if bound is not None and len(bound.waypoints) >= 2:
+            recorder.rec.log(
+                OPTIMAL_PATH,
+                rr.LineStrips2D([bound.waypoints], colors=[OPTIMAL_COLOR], radii=rr.Radius.ui_points(1.0),
+                                draw_order=25.0),
+                static=True,
+            )
+        return recorder
 
     # -- the sink ----------------------------------------------------------
 

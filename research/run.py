@@ -16,10 +16,11 @@ from pathlib import Path
 import hydra
 import numpy as np
 from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
 from research.config import ConfigError, RunConfig, register_configs, to_run_config
-from research.metrics import episode_metrics, write_json_atomic
+from research.metrics import episode_metrics, path_bound, write_json_atomic
 from research.planners import build_planner
 from research.scenario import build_scenario
 from research.simulate import check_time_step, simulate, step_count
@@ -58,6 +59,7 @@ def run(cfg: RunConfig, out_dir: Path, config_yaml: str) -> dict:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(cfg.seed)
+    bound = path_bound(scenario)
 
     recorder = None
     if cfg.log.enabled:
@@ -72,6 +74,7 @@ def run(cfg: RunConfig, out_dir: Path, config_yaml: str) -> dict:
             config_yaml=config_yaml,
             scenario_yaml=OmegaConf.to_yaml(OmegaConf.structured(scenario_cfg)),
             chunk_steps=cfg.log.chunk_steps,
+            bound=bound,
         )
     try:
         episode = simulate(scenario, planner, cfg.sim, rng, seed=cfg.seed, sink=recorder)
@@ -81,7 +84,7 @@ def run(cfg: RunConfig, out_dir: Path, config_yaml: str) -> dict:
         raise
     if episode.collision is not None:
         log.warning("%s/%s seed %d: %s", planner.name, scenario.name, cfg.seed, episode.collision[2])
-    metrics = episode_metrics(episode)
+    metrics = episode_metrics(episode, bound, scenario.max_speed)
     config_path = out_dir / "config.yaml"
     tmp = config_path.with_name("config.yaml.partial")
     tmp.write_text(config_yaml)
@@ -110,7 +113,9 @@ def main(cfg: DictConfig) -> None:
         typed = to_run_config(cfg)
         metrics = run(typed, out_dir, OmegaConf.to_yaml(logged, resolve=True))
     except ConfigError as err:
-        if os.environ.get("HYDRA_FULL_ERROR") == "1":
+        if os.environ.get("HYDRA_FULL_ERROR") == "1" or HydraConfig.get().mode == RunMode.MULTIRUN:
+            # in a sweep, a failed job is Hydra's to record (the sweep goes
+            # on, the progress callback and the aggregation name it)
             raise
         # bad input: one line naming the field, no traceback, nothing written
         print(f"error: {err}", file=sys.stderr)

@@ -8,19 +8,14 @@ silently.
 from __future__ import annotations
 
 import argparse
-import re
 import sys
 import warnings
 from collections import Counter, defaultdict
 from pathlib import Path
 
+from research.aggregate import family_of
 from research.logs import load_runs, metrics_from_log
 from research.simulate import OUTCOMES
-
-
-def family_of(scenario: str) -> str:
-    """'crossing_17' -> 'crossing'; hand-made scenario names stay as they are."""
-    return re.sub(r"_\d+$", "", scenario)
 
 
 def summarise(root: Path) -> tuple[str, list[str], int]:

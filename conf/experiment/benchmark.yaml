@@ -1,0 +1,25 @@
+# @package _global_
+# The benchmark: every planner on every procedural family, many seeds, in one
+# command, on every core, with a progress line after each job.
+#   python -m research.run -m experiment=benchmark
+#   python -m research.aggregate runs/benchmark
+# Runs land in runs/benchmark/<family>/<planner>/seed_<seed>/. Smaller:
+# add seed='range(0,3)'; fewer planners: planner=iapf,iapf_mvvo. On Ray:
+# hydra/launcher=ray_local (or ray_cluster). planner=orca needs the optional
+# extra (pip install -e ".[orca]"); without it its jobs fail with that message
+# and the aggregation lists them.
+defaults:
+  - override /hydra/launcher: local
+
+hydra:
+  callbacks:
+    progress:
+      _target_: research.progress.SweepProgress
+  sweep:
+    dir: runs/benchmark
+    subdir: ${family.name}/${planner.name}/seed_${seed}
+  sweeper:
+    params:
+      family: random_clutter,crossing,crowd,traps,corridor
+      planner: apf,iapf,iapf_sa,iapf_mvvo,vo_tg,vo_mv,dwa,orca
+      seed: range(0,20)
