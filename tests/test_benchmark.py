@@ -225,3 +225,21 @@ def test_a_small_sweep_runs_on_a_local_ray_instance(tmp_path):
     for m in swept.runs:
         from_log = metrics_from_log(load_run(m["_dir"] / "episode.rrd"))
         assert from_log["outcome"] == m["outcome"] and from_log["path_length"] == m["path_length"]
+
+
+@pytest.mark.parametrize("family", ["random_clutter", "traps", "corridor"])
+def test_every_family_layout_has_a_bound_and_the_grid_check_agrees(family):
+    """Generation admits only layouts the grid flood finds connected; the
+    exact shortest path must then exist too, and be at least the straight
+    line. (Moving discs of corridor are ignored by both.)"""
+    from research.config import FamilyConfig
+    from research.families import free_path_exists, generate
+    from research.optimal_path import shortest_path
+
+    for seed in range(12):
+        sc = build_scenario(generate(FamilyConfig(name=family), seed))
+        assert free_path_exists(sc)
+        static = ~np.any(sc.obstacle_velocities != 0.0, axis=1)
+        sp = shortest_path(sc.start, sc.goal, sc.obstacle_centers[static], sc.obstacle_radii[static] + sc.robot_radius)
+        assert sp is not None, f"{family} seed {seed}"
+        assert sp.length >= float(np.linalg.norm(sc.goal - sc.start)) - 1e-9
