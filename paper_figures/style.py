@@ -32,6 +32,8 @@ PLANNER_COLOUR = {
     "iapf_mvvo": "#e0379b",
     "vo_tg": "#ff7f0e",
     "vo_mv": "#7b4fc9",
+    "dwa": "#8c564b",
+    "orca": "#1f77b4",
 }
 PLANNER_LABEL = {
     "apf": "APF",
@@ -40,6 +42,8 @@ PLANNER_LABEL = {
     "iapf_mvvo": "IAPF-MVVO",
     "vo_tg": "VO-TG",
     "vo_mv": "VO-MV",
+    "dwa": "DWA",
+    "orca": "ORCA",
 }
 OBSTACLE = "#d62728"
 WALL = "#8c1515"
