@@ -1,64 +1,787 @@
-"""``python -m research.bench [--repeats 5]``: what an episode of the paper's
-5.1 case costs, per planner, with and without the .rrd log.
+"""``python -m research.bench [--quick] [--out runs/bench/bench.json]``: the
+performance benchmark.
 
-Wall-clock timing lives here, never in the tests. For each planner: the
-median planner step [us], the median episode time with logging off and on
-(each over ``repeats`` runs, the first warm-up run discarded) and their ratio.
-Prints a markdown table.
+Wall-clock timing lives here, never in the tests. One run measures, on this
+machine, and prints as markdown (and writes as JSON, atomically):
+
+1. ``step_cost``: the wall time of one planner step [us] (median, q10, q90
+   over ``repeats`` calls on the same observation and state) for every
+   planner in ``research.planners.REGISTRY`` at N = 2, 10, 100, 1000, 10000
+   obstacle discs, static and moving, one fixed seeded scene per N and kind
+   (``scene``). iapf_mvvo is measured twice: as it starts (mode iapf) and
+   forced into its MVVO mode (``planner_state``). A planner whose build raises
+   a ConfigError (an optional dependency missing) is listed in ``skipped``.
+2. ``orca_reference``: RVO2's ``do_step`` through pyrvo on the same scenes:
+   the robot plus N obstacle agents, every agent running ORCA, so one
+   do_step updates all N + 1 agents (the way the ORCA numbers we compare
+   against were taken). ``targets``: iapf / ORCA at N = 100 and 1000 (<= 1),
+   MVVO (vo_mv, iapf_mvvo in MVVO mode) / ORCA at 100 and 1000 (<= 2),
+   cost(10000) / cost(1000) per planner (< 10).
+3. ``logging``: the paper's 5.1 episode (two_static) with iapf, iapf_sa and
+   iapf_mvvo, fully logged vs not logged (median over repeats after one
+   warm-up of each): ratio (<= 3) and the logging cost per step [us].
+4. ``sweep``: episodes per second of one Hydra multirun through the joblib
+   launcher with 1 and 2 workers, in a subprocess; speed-up (>= 1.6). When
+   it is missed, ``sweep.overhead`` breaks one job down (process start-up,
+   the episode itself, its log).
+5. ``long_episode``: peak RSS [KiB] and .rrd size of one fully logged
+   ``--long-steps`` episode among 1000 static discs, in a subprocess (< 1 GiB).
+6. ``machine``: CPU, cores, RAM, Python, numpy, rerun, pyrvo, git commit.
+
+JSON keys: ``machine``, ``options``, ``step_cost`` (rows: planner, mode, n,
+moving, median_us, q10_us, q90_us, repeats), ``skipped`` (planner, reason),
+``orca_reference`` (rows: n, moving, agents, median_us, q10_us, q90_us,
+repeats), ``targets`` (rows: name, kind, value, limit, comparison, met),
+``logging`` (rows: planner, steps, unlogged_ms, logged_ms, ratio,
+log_us_per_step), ``sweep`` (jobs, runs: [workers, seconds,
+episodes_per_s], speedup, overhead), ``long_episode`` (steps, obstacles,
+outcome, seconds, peak_rss_kib, rrd_bytes). Times in us, ms or s as named.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
+import os
+import platform
+import re
+import resource
+import shutil
+import subprocess
+import sys
 import tempfile
 import time
+from dataclasses import replace
+from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 from hydra import compose, initialize_config_dir
 
+from research.config import ConfigError, GoalConfig, ObstacleConfig, RobotConfig, ScenarioConfig, SimConfig
 from research.config import register_configs, to_run_config
-from research.metrics import episode_metrics
-from research.planners import build_planner
-from research.recording import Recorder
+from research.metrics import write_json_atomic
+from research.planners import REGISTRY, build_planner
+from research.planners.base import Observation
+from research.planners.hybrid import HybridState
 from research.scenario import build_scenario
 from research.simulate import simulate
 
-CONF = Path(__file__).resolve().parents[1] / "conf"
+ROOT = Path(__file__).resolve().parents[1]
+CONF = ROOT / "conf"
+DEFAULT_OUT = Path("runs/bench/bench.json")
+
+SIZES = (2, 10, 100, 1000, 10000)
+QUICK_SIZES = (2, 10, 100, 1000)
+KINDS = ("static", "moving")
+
+# The perf scene: discs scattered uniformly over a square at a fixed density,
+# so the neighbourhood of the robot looks the same at every N and only the
+# number of far discs grows. 0.05 discs per m^2 with radii 0.1-0.3 m: about
+# four discs within 5 m of the robot, the clutter of the random_clutter family.
+DENSITY = 0.05  # [1/m^2]
+RADII = (0.1, 0.3)  # [m]
+SPEED_MAX = 0.3  # [m/s] moving discs: slower than the robot, as in the families
+DT = 0.05  # [s] SimConfig's default control period
+GOAL_DISTANCE = 10.0  # [m] along +x from the robot
+
+# The ORCA reference: every agent (robot and obstacles) runs ORCA with these
+# RVO2 parameters. 10 neighbours is RVO2's usual value. The 1 m neighbourhood
+# is set so that do_step on these scenes costs what the comparison quotes on
+# this machine (about 19 us at N = 100, 320 us at 1000); do_step grows
+# quickly with it (about 3x at 2 m), so the ratios below hold for this one.
+ORCA_NEIGHBOR_DIST = 1.0  # [m]
+ORCA_MAX_NEIGHBORS = 10
+ORCA_TIME_HORIZON = 2.0  # [s]
+ORCA_TIME_HORIZON_OBST = 1.0  # [s]
+
+# The paper's 5.1 case for the logging cost.
+LOG_SCENARIO = "two_static"
+LOG_PLANNERS = ("iapf", "iapf_sa", "iapf_mvvo")
+
+# The long episode: 1000 static discs on both sides of the robot's straight
+# way to a goal it never reaches, no stuck rule: it lasts exactly the steps asked.
+LONG_OBSTACLES = 1000
+LONG_CORRIDOR = 2.0  # [m] half-width of the free lane along y = 0
+LONG_BAND = 10.0  # [m] discs lie within this distance of y = 0
+
+TARGETS = {  # name: (limit, comparison)
+    "iapf / ORCA": (1.0, "<="),
+    "MVVO / ORCA": (2.0, "<="),
+    "cost(10000) / cost(1000)": (10.0, "<"),
+    "logged / unlogged episode": (3.0, "<="),
+    "sweep speed-up, 2 vs 1 workers": (1.6, ">="),
+    "peak RSS of the long episode [MiB]": (1024.0, "<"),
+}
 
 
-def episode_seconds(cfg, logged: bool, out: Path) -> tuple[float, dict]:
+# --------------------------------------------------------------------------
+# scenes and step timing
+# --------------------------------------------------------------------------
+
+
+def _own_scene(n: int, moving: bool = False, seed: int = 0) -> tuple[Observation, np.random.Generator]:
+    """The fallback of research.perf_scenes.scene: a robot at the origin,
+    moving at 0.3 m/s towards a goal GOAL_DISTANCE away along +x, among ``n``
+    discs scattered at DENSITY (none within 0.1 m of the robot), and a
+    generator for the planner's reset."""
+    rng = np.random.default_rng([seed, n, int(moving)])
+    side = math.sqrt(n / DENSITY)
+    robot_radius = 0.2
+    centers = np.zeros((0, 2))
+    radii = np.zeros(0)
+    while len(radii) < n:
+        c = rng.uniform(-side / 2, side / 2, (n, 2))
+        r = rng.uniform(*RADII, n)
+        free = np.hypot(c[:, 0], c[:, 1]) > r + robot_radius + 0.1
+        centers = np.vstack([centers, c[free]])[:n]
+        radii = np.concatenate([radii, r[free]])[:n]
+    if moving:
+        angle = rng.uniform(0.0, 2.0 * math.pi, n)
+        speed = SPEED_MAX * np.sqrt(rng.uniform(0.0, 1.0, n))
+        velocities = speed[:, None] * np.column_stack([np.cos(angle), np.sin(angle)])
+    else:
+        velocities = np.zeros((n, 2))
+    half = max(side / 2, GOAL_DISTANCE) + 1.0
+    obs = Observation(
+        time=0.0, dt=DT, position=np.zeros(2), velocity=np.array([0.3, 0.0]), radius=robot_radius,
+        max_speed=0.5, max_accel=1.0, goal=np.array([GOAL_DISTANCE, 0.0]), goal_tolerance=0.1,
+        obstacle_centers=centers, obstacle_radii=radii, obstacle_velocities=velocities,
+        obstacle_groups=np.arange(n), bounds=np.array([-half, -half, half, half]),
+    )
+    return obs, np.random.default_rng([seed, n, int(moving), 1])
+
+
+def _own_planner_state(planner, obs: Observation, rng: np.random.Generator, mode: str | None = None):
+    """The fallback of research.perf_scenes.planner_state: planner.reset, and
+    IAPF-MVVO's HybridState put in MVVO mode entered now (min_dwell keeps it
+    there). IAPF-SA's reset averages |F| over a grid: slow at large N."""
+    state = planner.reset(obs, rng)
+    if mode is None or mode == planner.modes[0]:
+        return state
+    if not isinstance(state, HybridState) or mode != "mvvo":
+        raise ValueError(f"cannot put {planner.name} in mode {mode!r}")
+    return replace(state, mode="mvvo", trapped_at=None, mvvo_since=obs.time)
+
+
+def _own_time_step(planner, obs: Observation, state, repeats: int = 100, warmup: int = 3) -> np.ndarray:
+    """The fallback of research.perf_scenes.time_step: wall time [us] of each
+    of ``repeats`` calls planner.step(obs, state), all from the same state."""
+    for _ in range(warmup):
+        planner.step(obs, state)
+    out = np.empty(repeats)
+    for i in range(repeats):
+        t0 = time.perf_counter_ns()
+        planner.step(obs, state)
+        out[i] = (time.perf_counter_ns() - t0) * 1e-3
+    return out
+
+
+def scene_source():
+    """(scene, planner_state, time_step, where from): research.perf_scenes'
+    when it exists, else this module's fallbacks with the same signatures."""
+    try:
+        from research import perf_scenes
+    except ImportError:
+        return _own_scene, _own_planner_state, _own_time_step, "research.bench (own scenes)"
+    return perf_scenes.scene, perf_scenes.planner_state, perf_scenes.time_step, "research.perf_scenes"
+
+
+def quantiles(us: np.ndarray) -> dict:
+    q10, q50, q90 = np.quantile(us, [0.1, 0.5, 0.9])
+    return {"median_us": float(q50), "q10_us": float(q10), "q90_us": float(q90), "repeats": int(len(us))}
+
+
+def repeats_for(estimate_us: float, budget_s: float, lo: int, hi: int) -> int:
+    """Calls that fit in budget_s at estimate_us each, within [lo, hi]."""
+    return int(min(hi, max(lo, budget_s * 1e6 / max(estimate_us, 1e-3))))
+
+
+def compose_run_config(overrides: list[str]):
+    return to_run_config(compose(config_name="config", overrides=overrides))
+
+
+def build_registered(name: str):
+    cfg = compose_run_config([f"planner={name}"])
+    return build_planner(cfg.planner, cfg.gains)
+
+
+def step_costs(sizes, budget_s: float, lo: int, hi: int, seed: int, log=print) -> tuple[list, list]:
+    """Rows of ``step_cost`` and ``skipped`` (section 1)."""
+    scene, planner_state, time_step, _ = scene_source()
+    rows, skipped = [], []
+    planners = {}
+    for name in REGISTRY:
+        try:
+            planners[name] = build_registered(name)
+        except ConfigError as err:
+            skipped.append({"planner": name, "reason": str(err)})
+            log(f"skipping {name}: {err}")
+    for name, planner in planners.items():
+        modes = planner.modes if name == "iapf_mvvo" else planner.modes[:1]
+        for mode in modes:
+            for n in sizes:
+                for kind in KINDS:
+                    obs, rng = scene(n, kind == "moving", seed)
+                    state = planner_state(planner, obs, rng, mode)
+                    _, _, diag = planner.step(obs, state)
+                    if mode != planner.modes[0] and diag.mode != mode:
+                        raise RuntimeError(f"{name} left mode {mode} in the timed step ({diag.mode})")
+                    t0 = time.perf_counter()
+                    planner.step(obs, state)
+                    estimate = (time.perf_counter() - t0) * 1e6
+                    us = time_step(planner, obs, state, repeats_for(estimate, budget_s, lo, hi))
+                    rows.append({"planner": name, "mode": mode, "n": n, "moving": kind == "moving", **quantiles(us)})
+            log(f"  {name} ({mode}) done")
+    return rows, skipped
+
+
+def profile_step(row: dict, seed: int, calls: int, top: int = 15) -> dict:
+    """cProfile of ``calls`` steps of the planner, mode and scene of a
+    step_cost row: the ``top`` functions by own time."""
+    import cProfile
+    import pstats
+
+    scene, planner_state, _, _ = scene_source()
+    planner = build_registered(row["planner"])
+    obs, rng = scene(row["n"], row["moving"], seed)
+    state = planner_state(planner, obs, rng, row["mode"])
+    planner.step(obs, state)
+    prof = cProfile.Profile()
+    prof.enable()
+    for _ in range(calls):
+        planner.step(obs, state)
+    prof.disable()
+    stats = pstats.Stats(prof).stats  # (file, line, name) -> (primitive calls, calls, tottime, cumtime, callers)
+    entries = sorted(stats.items(), key=lambda kv: kv[1][2], reverse=True)[:top]
+    total = sum(v[2] for v in stats.values())
+
+    def where(key):
+        file, line, name = key
+        try:
+            file = str(Path(file).resolve().relative_to(ROOT))
+        except ValueError:
+            file = Path(file).name if file != "~" else ""
+        return f"{file}:{line}({name})" if file else name
+
+    return {
+        "planner": row["planner"], "mode": row["mode"], "n": row["n"], "moving": row["moving"], "calls": calls,
+        "total_s": total,
+        "top": [{"function": where(k), "calls": v[1], "tottime_s": v[2], "cumtime_s": v[3],
+                 "share": v[2] / total if total else 0.0} for k, v in entries],
+    }
+
+
+def orca_reference(sizes, budget_s: float, lo: int, hi: int, seed: int) -> list:
+    """Rows of ``orca_reference`` (section 2); [] when pyrvo is not installed."""
+    try:
+        import pyrvo
+    except ImportError:
+        return []
+    scene = scene_source()[0]
+    rows = []
+    for n in sizes:
+        for kind in KINDS:
+            obs, _ = scene(n, kind == "moving", seed)
+            sim = pyrvo.RVOSimulator()
+            sim.set_time_step(obs.dt)
+            args = (ORCA_NEIGHBOR_DIST, ORCA_MAX_NEIGHBORS, ORCA_TIME_HORIZON, ORCA_TIME_HORIZON_OBST)
+            sim.add_agent(tuple(map(float, obs.position)), *args, obs.radius, obs.max_speed,
+                          tuple(map(float, obs.velocity)))
+            pref = obs.max_speed * (obs.goal - obs.position) / np.hypot(*(obs.goal - obs.position))
+            sim.set_agent_pref_velocity(0, tuple(map(float, pref)))
+            for c, r, v in zip(obs.obstacle_centers.tolist(), obs.obstacle_radii.tolist(),
+                               obs.obstacle_velocities.tolist()):
+                j = sim.add_agent(tuple(c), *args, r, max(obs.max_speed, math.hypot(*v)), tuple(v))
+                sim.set_agent_pref_velocity(j, tuple(v))
+            sim.do_step()
+            t0 = time.perf_counter()
+            sim.do_step()
+            repeats = repeats_for((time.perf_counter() - t0) * 1e6, budget_s, lo, hi)
+            us = np.empty(repeats)
+            for i in range(repeats):
+                t0 = time.perf_counter_ns()
+                sim.do_step()
+                us[i] = (time.perf_counter_ns() - t0) * 1e-3
+            rows.append({"n": n, "moving": kind == "moving", "agents": n + 1, **quantiles(us)})
+    return rows
+
+
+def target(name: str, kind: str, value: float) -> dict:
+    limit, cmp = TARGETS[name]
+    met = {"<=": value <= limit, "<": value < limit, ">=": value >= limit}[cmp]
+    return {"name": name, "kind": kind, "value": float(value), "limit": limit, "comparison": cmp, "met": bool(met)}
+
+
+def step_targets(rows: list, orca: list, sizes) -> list:
+    """The targets of section 2 that the measured sizes allow."""
+    cost = {(r["planner"], r["mode"], r["n"], r["moving"]): r["median_us"] for r in rows}
+    ref = {(r["n"], r["moving"]): r["median_us"] for r in orca}
+    first_mode = {}
+    for r in rows:
+        first_mode.setdefault(r["planner"], r["mode"])
+    out = []
+    for kind in KINDS:
+        moving = kind == "moving"
+        for n in (100, 1000):
+            if (n, moving) not in ref:
+                continue
+            if ("iapf", "iapf", n, moving) in cost:
+                out.append(target("iapf / ORCA", f"{kind}, N={n}", cost["iapf", "iapf", n, moving] / ref[n, moving]))
+            for planner, mode in (("vo_mv", first_mode.get("vo_mv")), ("iapf_mvvo", "mvvo")):
+                if (planner, mode, n, moving) in cost:
+                    label = f"{kind}, N={n}, {planner}" + (" (MVVO mode)" if planner == "iapf_mvvo" else "")
+                    out.append(target("MVVO / ORCA", label, cost[planner, mode, n, moving] / ref[n, moving]))
+    if 10000 in sizes and 1000 in sizes:
+        for planner, mode in dict.fromkeys((r["planner"], r["mode"]) for r in rows):
+            for kind in KINDS:
+                moving = kind == "moving"
+                ratio = cost[planner, mode, 10000, moving] / cost[planner, mode, 1000, moving]
+                label = f"{kind}, {planner}" + (f" ({mode} mode)" if planner == "iapf_mvvo" else "")
+                out.append(target("cost(10000) / cost(1000)", label, ratio))
+    return out
+
+
+# --------------------------------------------------------------------------
+# logging cost (section 3)
+# --------------------------------------------------------------------------
+
+
+def episode_seconds(cfg, out: Path | None) -> tuple[float, int]:
+    """Wall time [s] of one episode, logged to ``out`` (recorder start and
+    close included) or not, and its step count."""
+    from research.recording import Recorder
+
     scenario = build_scenario(cfg.scenario)
     planner = build_planner(cfg.planner, cfg.gains)
+    rng = np.random.default_rng(cfg.seed)
     t0 = time.perf_counter()
     sink = None
-    if logged:
-        sink = Recorder.for_run(out / "episode.rrd", scenario=scenario, planner=planner, seed=cfg.seed,
-                                dt=cfg.sim.dt, config_yaml=f"bench {planner.name}")
-    episode = simulate(scenario, planner, cfg.sim, np.random.default_rng(cfg.seed), seed=cfg.seed, sink=sink)
-    return time.perf_counter() - t0, episode_metrics(episode)
+    if out is not None:
+        sink = Recorder.for_run(out, scenario=scenario, planner=planner, seed=cfg.seed, dt=cfg.sim.dt,
+                                config_yaml=f"bench {planner.name}", chunk_steps=cfg.log.chunk_steps)
+    episode = simulate(scenario, planner, cfg.sim, rng, seed=cfg.seed, sink=sink)
+    return time.perf_counter() - t0, episode.steps
+
+
+def logging_cost(repeats: int, tmp: Path) -> list:
+    rows = []
+    for name in LOG_PLANNERS:
+        cfg = compose_run_config([f"scenario={LOG_SCENARIO}", f"planner={name}"])
+        times = {}
+        for logged in (False, True):
+            out = tmp / f"{name}.rrd" if logged else None
+            episode_seconds(cfg, out)  # warm-up
+            runs = [episode_seconds(cfg, out) for _ in range(repeats)]
+            times[logged], steps = float(np.median([s for s, _ in runs])), runs[0][1]
+        rows.append({
+            "planner": name, "steps": steps, "unlogged_ms": times[False] * 1e3, "logged_ms": times[True] * 1e3,
+            "ratio": times[True] / times[False], "log_us_per_step": (times[True] - times[False]) / steps * 1e6,
+        })
+    return rows
+
+
+# --------------------------------------------------------------------------
+# sweep throughput (section 4)
+# --------------------------------------------------------------------------
+
+
+def sweep_command(workers: int, seeds: int, sweep_dir: Path, extra: tuple[str, ...] = ()) -> list[str]:
+    return [sys.executable, "-m", "research.run", "-m", "hydra/launcher=joblib",
+            f"hydra.launcher.n_jobs={workers}", "planner=iapf,iapf_mvvo", f"seed=range(0,{seeds})",
+            "family=random_clutter", f"hydra.sweep.dir={sweep_dir}", *extra]
+
+
+def run_sweep(workers: int, seeds: int, sweep_dir: Path, extra: tuple[str, ...] = ()) -> dict:
+    """Run the sweep in a fresh process: its wall time [s], the CPU time
+    [s] of the process and its workers (wait4), and the load average before
+    it (other work on the machine takes cores from the workers)."""
+    load = os.getloadavg()[0]
+    err = sweep_dir.with_name(sweep_dir.name + ".stderr")
+    sweep_dir.parent.mkdir(parents=True, exist_ok=True)
+    with open(err, "w") as f:
+        t0 = time.perf_counter()
+        proc = subprocess.Popen(sweep_command(workers, seeds, sweep_dir, extra), cwd=ROOT, stdout=subprocess.DEVNULL,
+                                stderr=f, env={**os.environ, "HYDRA_FULL_ERROR": "1"})
+        _, status, usage = os.wait4(proc.pid, 0)
+        seconds = time.perf_counter() - t0
+        proc.returncode = os.waitstatus_to_exitcode(status)
+    if proc.returncode != 0:
+        raise RuntimeError(f"sweep with {workers} worker(s) failed:\n{err.read_text()[-2000:]}")
+    cpu = usage.ru_utime + usage.ru_stime
+    return {"workers": workers, "seconds": seconds, "cpu_s": cpu, "cores_used": cpu / seconds, "load_before": load}
+
+
+def process_seconds(code: str, repeats: int = 3) -> float:
+    """Median wall time [s] of ``python -c code`` in a fresh process."""
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-c", code], cwd=ROOT, check=True, capture_output=True)
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))
+
+
+def in_process_jobs(seeds: int, tmp: Path) -> dict:
+    """Mean wall time [s] per job of the sweep's jobs run in this process:
+    composing the job's config, and research.run.run (scenario drawn,
+    episode, log, metrics) with the log and without it."""
+    from research.run import run
+
+    times = {"compose": [], "logged": [], "unlogged": []}
+    for planner in ("iapf", "iapf_mvvo"):
+        for seed in range(seeds):
+            for logged in (True, False):
+                t0 = time.perf_counter()
+                cfg = compose_run_config(["family=random_clutter", f"planner={planner}", f"seed={seed}",
+                                          f"log.enabled={str(logged).lower()}"])
+                times["compose"].append(time.perf_counter() - t0)
+                t0 = time.perf_counter()
+                run(cfg, tmp / f"{planner}_{seed}_{logged}", f"bench sweep {planner} {seed}")
+                times["logged" if logged else "unlogged"].append(time.perf_counter() - t0)
+    return {k: float(np.mean(v)) for k, v in times.items()}
+
+
+def sweep_throughput(seeds: int, tmp: Path, diagnose: bool, log=print) -> dict:
+    jobs = 2 * seeds
+    runs = []
+    for workers in (1, 2):
+        r = run_sweep(workers, seeds, tmp / f"sweep_{workers}")
+        runs.append({**r, "episodes_per_s": jobs / r["seconds"]})
+        log(f"  sweep, {workers} worker(s): {r['seconds']:.1f} s, {r['cores_used']:.2f} cores busy")
+    speedup = runs[1]["episodes_per_s"] / runs[0]["episodes_per_s"]
+    result = {"jobs": jobs, "command": " ".join(sweep_command(2, seeds, Path("DIR"))[1:]), "runs": runs,
+              "speedup": speedup, "overhead": None}
+    if diagnose and not target("sweep speed-up, 2 vs 1 workers", "", speedup)["met"]:
+        log("  the speed-up is missed: measuring the per-job overhead")
+        result["overhead"] = sweep_overhead(seeds, runs, tmp)
+    return result
+
+
+def sweep_overhead(seeds: int, runs: list, tmp: Path) -> dict:
+    """Where the sweep's time goes. A sweep of one job per worker count is
+    the fixed start-up (Python, Hydra, imports; with 2 workers also joblib's
+    loky worker processes, each importing research.run; with 1 worker joblib
+    runs the jobs in the launching process). The rest of a sweep, divided by
+    its other jobs, is the cost of one job, set against the same job in this
+    process. ``ideal_speedup``: what the start-ups and the one-worker job
+    cost allow with two free cores."""
+    jobs = 2 * seeds
+    one = {w: run_sweep(w, 1, tmp / f"sweep_small_{w}", ("planner=iapf",))["seconds"] for w in (1, 2)}
+    job = in_process_jobs(min(seeds, 5), tmp / "in_process")
+    per_job = {r["workers"]: (r["seconds"] - one[r["workers"]]) / (jobs - 1) for r in runs}
+    start = process_seconds("pass")
+    ideal = runs[0]["seconds"] / (one[2] + (jobs - 1) * per_job[1] / 2)
+    return {
+        "python_start_s": start,
+        "import_rerun_s": process_seconds("import rerun") - start,
+        "import_research_run_s": process_seconds("import research.run") - start,
+        "sweep_of_one_job_s": {str(w): s for w, s in one.items()},
+        "per_job_s": {str(w): s for w, s in per_job.items()},
+        "compose_in_process_s": job["compose"],
+        "episode_in_process_s": job["logged"],
+        "episode_in_process_unlogged_s": job["unlogged"],
+        # one worker: what a job costs beyond composing its config and running it
+        # (Hydra's job set-up: .hydra/ files, logging, the launcher's bookkeeping)
+        "per_job_overhead_s": per_job[1] - job["compose"] - job["logged"],
+        "ideal_speedup": ideal,
+    }
+
+
+# --------------------------------------------------------------------------
+# the long episode (section 5)
+# --------------------------------------------------------------------------
+
+
+def long_scenario(steps: int, seed: int) -> ScenarioConfig:
+    """LONG_OBSTACLES static discs beside the straight lane from the robot to
+    a goal it cannot reach within ``steps`` steps; max_time = steps * DT."""
+    rng = np.random.default_rng(seed)
+    length = 0.5 * steps * DT + 10.0  # [m] the robot's whole run at max_speed, and some
+    x = rng.uniform(0.0, length, LONG_OBSTACLES)
+    y = rng.choice([-1.0, 1.0], LONG_OBSTACLES) * rng.uniform(LONG_CORRIDOR, LONG_BAND, LONG_OBSTACLES)
+    r = rng.uniform(*RADII, LONG_OBSTACLES)
+    obstacles = [ObstacleConfig(center=[float(a), float(b)], radius=float(c)) for a, b, c in zip(x, y, r)]
+    return ScenarioConfig(
+        name=f"long_{LONG_OBSTACLES}", robot=RobotConfig(start=[-1.0, 0.0]),
+        goal=GoalConfig(position=[2.0 * length + 100.0, 0.0]), obstacles=obstacles, max_time=steps * DT,
+    )
+
+
+def long_child(steps: int, out: Path) -> int:
+    """In the measured subprocess: the long episode, iapf, fully logged."""
+    from research.recording import Recorder
+
+    register_configs()
+    with initialize_config_dir(version_base="1.3", config_dir=str(CONF)):
+        cfg = compose_run_config(["planner=iapf"])
+    scenario = build_scenario(long_scenario(steps, seed=0))
+    planner = build_planner(cfg.planner, cfg.gains)
+    sim = SimConfig(dt=DT, stuck_window=1e12, max_steps=steps + 1)
+    t0 = time.perf_counter()
+    recorder = Recorder.for_run(out, scenario=scenario, planner=planner, seed=0, dt=DT, config_yaml="bench long",
+                                chunk_steps=cfg.log.chunk_steps)
+    episode = simulate(scenario, planner, sim, np.random.default_rng(0), sink=recorder)
+    seconds = time.perf_counter() - t0
+    print(json.dumps({"outcome": episode.outcome, "steps": episode.steps, "seconds": seconds}))
+    return 0
+
+
+def long_episode(steps: int, tmp: Path) -> dict:
+    """Run long_child in a subprocess; its own peak RSS from wait4."""
+    out = tmp / "long.rrd"
+    stdout = tmp / "long.out"
+    with open(stdout, "w") as f:
+        proc = subprocess.Popen([sys.executable, "-m", "research.bench", "--long-child", str(steps), str(out)],
+                                cwd=ROOT, stdout=f, stderr=subprocess.PIPE, text=True)
+        _, status, usage = os.wait4(proc.pid, 0)
+        proc.returncode = os.waitstatus_to_exitcode(status)
+    if proc.returncode != 0:
+        raise RuntimeError(f"the long episode failed: {proc.stderr.read()[-2000:]}")
+    child = json.loads(stdout.read_text().strip().splitlines()[-1])
+    return {
+        "steps": child["steps"], "requested_steps": steps, "obstacles": LONG_OBSTACLES, "planner": "iapf",
+        "outcome": child["outcome"], "seconds": child["seconds"],
+        "peak_rss_kib": int(usage.ru_maxrss),  # KiB on Linux: this child's, from wait4
+        "peak_rss_children_kib": int(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss),
+        "rrd_bytes": out.stat().st_size,
+    }
+
+
+# --------------------------------------------------------------------------
+# the machine (section 6)
+# --------------------------------------------------------------------------
+
+
+def _version(package: str) -> str | None:
+    try:
+        return metadata.version(package)
+    except metadata.PackageNotFoundError:
+        return None
+
+
+def machine() -> dict:
+    cpu = None
+    try:
+        found = re.search(r"^model name\s*:\s*(.+)$", Path("/proc/cpuinfo").read_text(), re.M)
+        cpu = found.group(1).strip() if found else None
+    except OSError:
+        pass
+    ram = None
+    try:
+        found = re.search(r"^MemTotal:\s*(\d+) kB", Path("/proc/meminfo").read_text(), re.M)
+        ram = int(found.group(1)) * 1024 if found else None
+    except OSError:
+        pass
+
+    def git(*args: str) -> str | None:
+        try:
+            return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True, check=True).stdout.strip()
+        except (OSError, subprocess.CalledProcessError):
+            return None
+
+    status = git("status", "--porcelain", "--untracked-files=no")
+    return {
+        "cpu": cpu or platform.processor() or platform.machine(),
+        "cores": os.cpu_count(),
+        "usable_cores": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count(),
+        "ram_bytes": ram,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "rerun": _version("rerun-sdk"),
+        "pyrvo": _version("pyrvo"),
+        "hydra": _version("hydra-core"),
+        "git_commit": git("rev-parse", "HEAD"),
+        "git_dirty": bool(status) if status is not None else None,
+        "date_utc": time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime()),
+        "load_average": list(os.getloadavg()),
+    }
+
+
+# --------------------------------------------------------------------------
+# the report
+# --------------------------------------------------------------------------
+
+
+def _us(v: float) -> str:
+    return f"{v:.0f}" if v >= 100 else f"{v:.1f}" if v >= 10 else f"{v:.2f}"
+
+
+def _cell(r: dict) -> str:
+    return f"{_us(r['median_us'])} ({_us(r['q10_us'])}-{_us(r['q90_us'])})"
+
+
+def render(result: dict) -> str:
+    m, lines = result["machine"], []
+    ram = f"{m['ram_bytes'] / 2**30:.1f} GiB" if m["ram_bytes"] else "?"
+    dirty = " (with uncommitted changes)" if m["git_dirty"] else ""
+    lines += [
+        f"# research.bench, {m['date_utc']} UTC", "",
+        f"- machine: {m['cpu']}, {m['cores']} cores ({m['usable_cores']} usable), {ram} RAM",
+        f"- Python {m['python']}, numpy {m['numpy']}, rerun-sdk {m['rerun']}, pyrvo {m['pyrvo']}, "
+        f"hydra-core {m['hydra']}",
+        f"- git {m['git_commit']}{dirty}",
+        f"- load average at the start: {', '.join(f'{x:.2f}' for x in m['load_average'])} (other work on the "
+        "machine slows every number below)",
+        f"- scenes from {result['options']['scenes']}; {'quick run' if result['options']['quick'] else 'full run'}",
+        "",
+    ]
+    rows, sizes = result["step_cost"], result["options"]["sizes"]
+    orca = {(r["n"], r["moving"]): r for r in result["orca_reference"]}
+    for kind in KINDS:
+        moving = kind == "moving"
+        lines += [f"## Planner step [us], {kind} obstacles: median (q10-q90)", "",
+                  "| planner | " + " | ".join(f"N={n}" for n in sizes) + " |",
+                  "|---|" + "---|" * len(sizes)]
+        for planner, mode in dict.fromkeys((r["planner"], r["mode"]) for r in rows):
+            label = planner if planner != "iapf_mvvo" else f"iapf_mvvo ({mode} mode)"
+            cells = {r["n"]: _cell(r) for r in rows if (r["planner"], r["mode"], r["moving"]) == (planner, mode, moving)}
+            lines.append(f"| {label} | " + " | ".join(cells.get(n, "") for n in sizes) + " |")
+        if orca:
+            cells = [_cell(orca[n, moving]) if (n, moving) in orca else "" for n in sizes]
+            lines.append("| ORCA reference: RVO2 do_step, N+1 agents | " + " | ".join(cells) + " |")
+        lines.append("")
+    for s in result["skipped"]:
+        lines.append(f"- skipped {s['planner']}: {s['reason']}")
+    if orca:
+        lines += ["", f"ORCA reference: pyrvo RVOSimulator with the robot and N obstacle agents, every agent "
+                      f"running ORCA (neighbor_dist {ORCA_NEIGHBOR_DIST} m, max_neighbors {ORCA_MAX_NEIGHBORS}, "
+                      f"time_horizon {ORCA_TIME_HORIZON} s): one do_step updates all N+1 agents, while a planner "
+                      "step computes the robot's command only.", ""]
+    else:
+        lines += ["", "ORCA reference: pyrvo is not installed, no reference.", ""]
+
+    lines += ["## Targets", "", "| target | case | measured | limit | |", "|---|---|---|---|---|"]
+    for t in result["targets"]:
+        lines.append(f"| {t['name']} | {t['kind']} | {t['value']:.3g} | {t['comparison']} {t['limit']:g} | "
+                     f"{'met' if t['met'] else '**missed**'} |")
+    lines.append("")
+
+    lines += [f"## Logging cost: the 5.1 episode ({LOG_SCENARIO}), median of {result['options']['log_repeats']} "
+              "after a warm-up", "",
+              "| planner | steps | unlogged [ms] | logged [ms] | logged / unlogged | logging [us / step] |",
+              "|---|---|---|---|---|---|"]
+    for r in result["logging"]:
+        lines.append(f"| {r['planner']} | {r['steps']} | {r['unlogged_ms']:.1f} | {r['logged_ms']:.1f} | "
+                     f"{r['ratio']:.2f} | {r['log_us_per_step']:.0f} |")
+    lines.append("")
+
+    s = result["sweep"]
+    lines += [f"## Sweep throughput: {s['jobs']} jobs", "", f"`python {s['command']}`", "",
+              "| workers | wall [s] | episodes / s | CPU [s] | cores busy | load average before |",
+              "|---|---|---|---|---|---|"]
+    for r in s["runs"]:
+        lines.append(f"| {r['workers']} | {r['seconds']:.1f} | {r['episodes_per_s']:.2f} | {r['cpu_s']:.1f} | "
+                     f"{r['cores_used']:.2f} | {r['load_before']:.2f} |")
+    lines += ["", f"speed-up 2 vs 1 workers: {s['speedup']:.2f}", ""]
+    if s["overhead"]:
+        o = s["overhead"]
+        lines += [
+            "Where the time goes (the target is missed):", "",
+            f"- start-up, a sweep of one job: {o['sweep_of_one_job_s']['1']:.2f} s with 1 worker (joblib runs it in "
+            f"the launching process), {o['sweep_of_one_job_s']['2']:.2f} s with 2 (two loky worker processes, each "
+            f"importing research.run: {o['import_research_run_s']:.2f} s, of which rerun "
+            f"{o['import_rerun_s']:.2f} s; Python itself {o['python_start_s']:.2f} s)",
+            f"- each further job: {o['per_job_s']['1']:.3f} s with 1 worker, {o['per_job_s']['2']:.3f} s with 2 "
+            "(the wall time per job; 2 free cores would halve it)",
+            f"- the same job in this process: compose {o['compose_in_process_s']:.3f} s, run "
+            f"{o['episode_in_process_s']:.3f} s logged ({o['episode_in_process_unlogged_s']:.3f} s unlogged)",
+            f"- per job beyond compose + run, 1 worker (Hydra's job set-up): {o['per_job_overhead_s']:.3f} s",
+            f"- speed-up these costs allow on two free cores: {o['ideal_speedup']:.2f}", "",
+        ]
+
+    p = result.get("profile")
+    if p:
+        kind = "moving" if p["moving"] else "static"
+        lines += [f"## Profile of the slowest step: {p['planner']} ({p['mode']} mode), N={p['n']} {kind}, "
+                  f"{p['calls']} calls", "", "| function | calls | own time [s] | share | cumulative [s] |",
+                  "|---|---|---|---|---|"]
+        for t in p["top"]:
+            lines.append(f"| `{t['function']}` | {t['calls']} | {t['tottime_s']:.3f} | {t['share']:.0%} | "
+                         f"{t['cumtime_s']:.3f} |")
+        lines.append("")
+
+    e = result["long_episode"]
+    lines += [f"## Long episode: {e['steps']} steps among {e['obstacles']} static discs, {e['planner']}, fully logged",
+              "", f"- outcome {e['outcome']}, {e['seconds']:.1f} s",
+              f"- peak RSS {e['peak_rss_kib'] / 1024:.0f} MiB, .rrd {e['rrd_bytes'] / 2**20:.1f} MiB", ""]
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------
+# main
+# --------------------------------------------------------------------------
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m research.bench", description=__doc__)
-    parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--scenario", default="two_static")
+    parser = argparse.ArgumentParser(prog="python -m research.bench", description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--quick", action="store_true",
+                        help="N up to 1000, short timing budgets, a small sweep and a short long episode")
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"the JSON report (default {DEFAULT_OUT})")
+    parser.add_argument("--repeats", type=int, default=None,
+                        help="most calls per timed step (default 2000, quick 50); fewer when one call is slow")
+    parser.add_argument("--budget", type=float, default=None,
+                        help="[s] timing budget per planner, size and kind (default 1.0, quick 0.02)")
+    parser.add_argument("--log-repeats", type=int, default=None, help="logged episodes per planner (default 5, quick 1)")
+    parser.add_argument("--sweep-seeds", type=int, default=None,
+                        help="seeds of the sweep; jobs = 2 x seeds (default 20, quick 2)")
+    parser.add_argument("--long-steps", type=int, default=None, help="steps of the long episode (default 100000, quick 200)")
+    parser.add_argument("--seed", type=int, default=0, help="the scenes' seed")
+    parser.add_argument("--profile", action="store_true",
+                        help="also cProfile the slowest planner step (the top functions by own time)")
+    parser.add_argument("--long-child", nargs=2, metavar=("STEPS", "OUT"), help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.long_child:
+        return long_child(int(args.long_child[0]), Path(args.long_child[1]))
+
+    quick = args.quick
+    sizes = QUICK_SIZES if quick else SIZES
+    hi = args.repeats or (50 if quick else 2000)
+    lo = min(hi, 3 if quick else 20)
+    budget = args.budget if args.budget is not None else (0.02 if quick else 1.0)
+    log_repeats = args.log_repeats or (1 if quick else 5)
+    sweep_seeds = args.sweep_seeds or (2 if quick else 20)
+    long_steps = args.long_steps or (200 if quick else 100_000)
+    progress = lambda text: print(text, file=sys.stderr, flush=True)  # noqa: E731
+
     register_configs()
-    print(f"scenario {args.scenario}, {args.repeats} runs each (median), after one warm-up run\n")
-    print("| planner | steps | step [us] | episode, no log [ms] | episode, logged [ms] | logged / not |")
-    print("|---|---|---|---|---|---|")
-    with tempfile.TemporaryDirectory() as tmp, initialize_config_dir(version_base="1.3", config_dir=str(CONF)):
-        for planner in ("apf", "iapf", "vo_tg", "vo_mv", "iapf_sa", "iapf_mvvo"):
-            cfg = to_run_config(compose(config_name="config", overrides=[f"scenario={args.scenario}", f"planner={planner}"]))
-            times = {False: [], True: []}
-            for logged in (False, True):
-                episode_seconds(cfg, logged, Path(tmp))  # warm-up
-                for _ in range(args.repeats):
-                    seconds, m = episode_seconds(cfg, logged, Path(tmp))
-                    times[logged].append(seconds)
-            off, on = np.median(times[False]) * 1e3, np.median(times[True]) * 1e3
-            print(f"| {planner} | {m['steps']} | {m['step_compute_us']:.0f} | {off:.0f} | {on:.0f} | {on / off:.2f} |")
+    result: dict = {
+        "machine": machine(),
+        "options": {"quick": quick, "sizes": list(sizes), "max_repeats": hi, "min_repeats": lo,
+                    "budget_s": budget, "log_repeats": log_repeats, "sweep_seeds": sweep_seeds,
+                    "long_steps": long_steps, "seed": args.seed, "scenes": scene_source()[3]},
+    }
+    with tempfile.TemporaryDirectory(prefix="bench_") as tmp, \
+            initialize_config_dir(version_base="1.3", config_dir=str(CONF)):
+        tmp = Path(tmp)
+        progress("1. planner steps")
+        result["step_cost"], result["skipped"] = step_costs(sizes, budget, lo, hi, args.seed, progress)
+        if args.profile:
+            slowest = max(result["step_cost"], key=lambda r: r["median_us"])
+            progress(f"   profiling {slowest['planner']} ({slowest['mode']}), N={slowest['n']}")
+            calls = max(3, min(200, int(2e6 / slowest["median_us"])))
+            result["profile"] = profile_step(slowest, args.seed, calls)
+        progress("2. ORCA reference")
+        result["orca_reference"] = orca_reference(sizes, budget, lo, hi, args.seed)
+        targets = step_targets(result["step_cost"], result["orca_reference"], sizes)
+        progress("3. logging cost")
+        result["logging"] = logging_cost(log_repeats, tmp)
+        targets += [target("logged / unlogged episode", r["planner"], r["ratio"]) for r in result["logging"]]
+        progress("4. sweep throughput")
+        result["sweep"] = sweep_throughput(sweep_seeds, tmp, diagnose=not quick, log=progress)
+        targets.append(target("sweep speed-up, 2 vs 1 workers", f"{result['sweep']['jobs']} jobs",
+                              result["sweep"]["speedup"]))
+        progress("5. long episode")
+        result["long_episode"] = long_episode(long_steps, tmp)
+        targets.append(target("peak RSS of the long episode [MiB]", f"{long_steps} steps",
+                              result["long_episode"]["peak_rss_kib"] / 1024))
+        result["targets"] = targets
+    print(render(result))
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    write_json_atomic(args.out, result)
+    progress(f"wrote {args.out}")
     return 0
 
 

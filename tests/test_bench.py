@@ -1,15 +1,89 @@
-"""The benchmark command runs and prints a well-formed table (timings are
-checked by reading it, not asserted here)."""
+"""The benchmark command runs end to end and writes a complete report.
 
-from research.bench import main
+Timing values are read by people, never asserted here: the test checks that
+every section is there with its documented keys, that every registered
+planner has its rows, and that the numbers are finite and positive.
+"""
+
+import json
+import math
+
+import pytest
+
+from research.bench import QUICK_SIZES, main
+from research.planners import REGISTRY
+
+STEP_KEYS = {"planner", "mode", "n", "moving", "median_us", "q10_us", "q90_us", "repeats"}
+ORCA_KEYS = {"n", "moving", "agents", "median_us", "q10_us", "q90_us", "repeats"}
+TARGET_KEYS = {"name", "kind", "value", "limit", "comparison", "met"}
+LOG_KEYS = {"planner", "steps", "unlogged_ms", "logged_ms", "ratio", "log_us_per_step"}
+LONG_KEYS = {"steps", "requested_steps", "obstacles", "planner", "outcome", "seconds", "peak_rss_kib",
+             "peak_rss_children_kib", "rrd_bytes"}
 
 
-def test_bench_prints_a_row_per_planner(capsys):
-    assert main(["--repeats", "1"]) == 0
-    rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| ") and "---" not in line]
-    header, body = rows[0], rows[1:]
-    assert header.startswith("| planner |")
-    assert [r.split("|")[1].strip() for r in body] == ["apf", "iapf", "vo_tg", "vo_mv", "iapf_sa", "iapf_mvvo"]
-    for r in body:
-        cells = [c.strip() for c in r.strip("|").split("|")]
-        assert len(cells) == 6 and all(float(c) > 0 for c in cells[1:])
+def positive(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) and x > 0
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench") / "bench.json"
+    assert main(["--quick", "--repeats", "3", "--budget", "0", "--long-steps", "50", "--out", str(out)]) == 0
+    assert not out.with_name(out.name + ".partial").exists()
+    return json.loads(out.read_text())
+
+
+def test_every_section_is_there(report):
+    assert {"machine", "options", "step_cost", "skipped", "orca_reference", "targets", "logging", "sweep",
+            "long_episode"} <= set(report)
+    m = report["machine"]
+    assert {"cpu", "cores", "ram_bytes", "python", "numpy", "rerun", "git_commit"} <= set(m)
+    assert positive(m["cores"]) and positive(m["ram_bytes"]) and m["python"] and m["numpy"] and m["rerun"]
+
+
+def test_every_planner_has_a_row_per_size_and_kind(report):
+    skipped = {s["planner"] for s in report["skipped"]}
+    assert all(s["reason"] for s in report["skipped"])
+    rows = report["step_cost"]
+    assert all(set(r) == STEP_KEYS for r in rows)
+    cells = {(r["planner"], r["mode"], r["n"], r["moving"]) for r in rows}
+    assert len(cells) == len(rows)
+    for name in REGISTRY:
+        if name in skipped:
+            continue
+        mine = {(m, n, moving) for p, m, n, moving in cells if p == name}
+        modes = {m for m, _, _ in mine}
+        assert mine == {(m, n, moving) for m in modes for n in QUICK_SIZES for moving in (False, True)}, name
+    assert {m for p, m, _, _ in cells if p == "iapf_mvvo"} == {"iapf", "mvvo"}
+    for r in rows:
+        assert all(positive(r[k]) for k in ("median_us", "q10_us", "q90_us", "repeats"))
+        assert r["q10_us"] <= r["median_us"] <= r["q90_us"]
+
+
+def test_orca_reference_and_targets(report):
+    orca = report["orca_reference"]
+    if orca:  # pyrvo installed
+        assert all(set(r) == ORCA_KEYS and positive(r["median_us"]) and r["agents"] == r["n"] + 1 for r in orca)
+        assert {(r["n"], r["moving"]) for r in orca} == {(n, m) for n in QUICK_SIZES for m in (False, True)}
+    targets = report["targets"]
+    assert all(set(t) == TARGET_KEYS and positive(t["value"]) and isinstance(t["met"], bool) for t in targets)
+    names = {t["name"] for t in targets}
+    assert {"logged / unlogged episode", "sweep speed-up, 2 vs 1 workers",
+            "peak RSS of the long episode [MiB]"} <= names
+    if orca:
+        assert {"iapf / ORCA", "MVVO / ORCA"} <= names
+
+
+def test_logging_sweep_and_long_episode(report):
+    assert [r["planner"] for r in report["logging"]] == ["iapf", "iapf_sa", "iapf_mvvo"]
+    for r in report["logging"]:
+        assert set(r) == LOG_KEYS and all(positive(r[k]) for k in ("steps", "unlogged_ms", "logged_ms", "ratio"))
+        assert math.isfinite(r["log_us_per_step"])  # a difference of two timings: may be negative
+    sweep = report["sweep"]
+    assert [r["workers"] for r in sweep["runs"]] == [1, 2]
+    assert positive(sweep["jobs"]) and positive(sweep["speedup"])
+    assert all(positive(r["seconds"]) and positive(r["episodes_per_s"]) for r in sweep["runs"])
+    long = report["long_episode"]
+    assert set(long) == LONG_KEYS
+    assert long["steps"] == long["requested_steps"] == 50 and long["outcome"] == "timeout"
+    assert all(positive(long[k]) for k in ("seconds", "peak_rss_kib", "rrd_bytes"))
