@@ -18,6 +18,7 @@ same code serves one control step and SA's |F_avg| grid.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -47,7 +48,7 @@ def nearest_in_group(d: np.ndarray, groups: np.ndarray | None) -> np.ndarray | N
     (N,) are contiguous runs of ids; None or all-distinct means every disc is
     its own obstacle (returns None: no masking needed). Ties go to the first.
     """
-    if groups is None or groups.size == 0 or np.all(np.diff(groups) != 0):
+    if groups is None or groups.size == 0 or (groups[1:] != groups[:-1]).all():
         return None
     starts = np.flatnonzero(np.r_[True, np.diff(groups) != 0])
     run = np.repeat(np.arange(starts.size), np.diff(np.r_[starts, groups.size]))
@@ -165,8 +166,66 @@ def force_to_velocity(force: np.ndarray, max_speed: float, gains: GainsConfig) -
     return v * (max_speed / speed) if speed > max_speed else v
 
 
+def _iapf_at_robot(obs: Observation, gains: GainsConfig) -> tuple[float, float, float, float]:
+    """``iapf_forces`` at the single point obs.position, as (F_att x, y,
+    F_rep x, y) [field units]: the same floating-point operations in the
+    same order (so the same bits), without the (P, N, 2) broadcasting and
+    the small-array calls that dominate one control step."""
+    px, py = float(obs.position[0]), float(obs.position[1])
+    gx, gy = px - float(obs.goal[0]), py - float(obs.goal[1])
+    if gains.attraction == "eq14":
+        n = math.sqrt(gx * gx + gy * gy)
+        ax, ay = (-gains.xi * (gx / n), -gains.xi * (gy / n)) if n > 0.0 else (-gains.xi * 0.0, -gains.xi * 0.0)
+    elif gains.attraction == "eq13":
+        n = math.sqrt(gx * gx + gy * gy)
+        scale = 1.0 if n <= gains.d_goal else gains.d_goal / (n if n > 0.0 else 1.0)
+        ax, ay = -gains.xi * gx * scale, -gains.xi * gy * scale
+    else:
+        raise ValueError(f"gains.attraction must be 'eq13' or 'eq14', got {gains.attraction!r}")
+    centers = obs.obstacle_centers
+    if centers.shape[0] == 0:
+        return ax, ay, 0.0, 0.0
+    diff = obs.position - centers
+    sq = diff * diff
+    dist = np.sqrt(sq[:, 0] + sq[:, 1])
+    d = dist - obs.obstacle_radii - obs.radius
+    mag = np.exp(d / -gains.repulsion_length)  # = exp(-d / length), negation being exact
+    if gains.eta != 1.0:
+        mag = gains.eta * mag
+    if gains.repulsion_cutoff is not None:
+        mag = np.where(d <= gains.repulsion_cutoff, mag, 0.0)
+    mask = nearest_in_group(d[None, :], obs.obstacle_groups)
+    if mask is not None:
+        mag = np.where(mask[0], mag, 0.0)
+    # unit(diff): a zero offset divided by 1 is the zero fallback.
+    q = diff / np.where(dist > 0.0, dist, 1.0)[:, None]
+    q *= mag[:, None]
+    rx, ry = q.sum(axis=0).tolist()
+    return ax, ay, rx, ry
+
+
+def _command(fx: float, fy: float, max_speed: float, gains: GainsConfig) -> np.ndarray:
+    """``force_to_velocity`` of the force (fx, fy), same bits, scalar arithmetic."""
+    if gains.velocity_mode != "proportional":
+        return force_to_velocity(np.array([fx, fy]), max_speed, gains)
+    k = gains.velocity_gain
+    vx, vy = k * fx, k * fy
+    # hypot only where the squared speed cannot tell: it alone decides the clip.
+    if vx * vx + vy * vy <= max_speed * max_speed * (1.0 - 1e-9):
+        return np.array([vx, vy])
+    speed = float(np.hypot(vx, vy))
+    if speed > max_speed:
+        f = max_speed / speed
+        return np.array([vx * f, vy * f])
+    return np.array([vx, vy])
+
+
 def field_step(obs: Observation, gains: GainsConfig, forces_fn=iapf_forces) -> tuple[np.ndarray, Forces]:
     """The forces at the robot (eq. 8) and the velocity command they give."""
+    if forces_fn is iapf_forces:
+        ax, ay, rx, ry = _iapf_at_robot(obs, gains)
+        forces = Forces(attractive=np.array([ax, ay]), repulsive=np.array([rx, ry]))
+        return _command(ax + rx, ay + ry, obs.max_speed, gains), forces
     att, rep = forces_fn(
         obs.position[None, :], obs.goal, obs.obstacle_centers, obs.obstacle_radii, obs.radius, gains,
         obs.obstacle_groups,
