@@ -152,7 +152,7 @@ def test_cost_of_a_direct_run_is_its_time_ratio(tmp_path):
 
 def test_a_failed_episode_costs_the_failure_cost(tmp_path):
     # random_clutter with the default IAPF gains: seed 0 reaches the goal,
-    # seed 2 is stuck (tests/test_tune.py measured both)
+    # seed 2 is stuck; the asserts below check both before using them
     cfg = compose_tune_config(["planner=iapf", "tune.train_seeds=[0,2]", "tune.failure_cost=7.5"])
     trial = run_trial(cfg, tmp_path)
     m0, m2 = (json.loads((tmp_path / f"seed_{s}" / "metrics.json").read_text()) for s in (0, 2))
