@@ -10,7 +10,8 @@ machine, and prints as markdown (and writes as JSON, atomically):
    obstacle discs, static and moving, one fixed seeded scene per N and kind
    (``scene``). iapf_mvvo is measured twice: as it starts (mode iapf) and
    forced into its MVVO mode (``planner_state``). A planner whose build raises
-   a ConfigError (an optional dependency missing) is listed in ``skipped``.
+   a ConfigError (an optional dependency missing) is listed in ``skipped``;
+   a size whose planner reset would take too long, in ``skipped_cells``.
 2. ``orca_reference``: RVO2's ``do_step`` through pyrvo on the same scenes:
    the robot plus N obstacle agents, every agent running ORCA, so one
    do_step updates all N + 1 agents (the way the ORCA numbers we compare
@@ -29,13 +30,17 @@ machine, and prints as markdown (and writes as JSON, atomically):
 6. ``machine``: CPU, cores, RAM, Python, numpy, rerun, pyrvo, git commit.
 
 JSON keys: ``machine``, ``options``, ``step_cost`` (rows: planner, mode, n,
-moving, median_us, q10_us, q90_us, repeats), ``skipped`` (planner, reason),
+moving, median_us, q10_us, q90_us, repeats, reset_s), ``skipped`` (planner,
+reason), ``skipped_cells`` (planner, mode, n, moving, reason: a reset too slow),
 ``orca_reference`` (rows: n, moving, agents, median_us, q10_us, q90_us,
 repeats), ``targets`` (rows: name, kind, value, limit, comparison, met),
 ``logging`` (rows: planner, steps, unlogged_ms, logged_ms, ratio,
-log_us_per_step), ``sweep`` (jobs, runs: [workers, seconds,
-episodes_per_s], speedup, overhead), ``long_episode`` (steps, obstacles,
-outcome, seconds, peak_rss_kib, rrd_bytes). Times in us, ms or s as named.
+log_us_per_step), ``sweep`` (jobs, command, runs: [workers, seconds, cpu_s,
+cores_used, load_before, episodes_per_s], speedup, overhead: null or the
+breakdown of ``sweep_overhead``), ``long_episode`` (steps, requested_steps,
+obstacles, planner, outcome, seconds, peak_rss_kib, peak_rss_children_kib,
+rrd_bytes), with ``--profile`` also ``profile``
+(the slowest step's top functions by own time). Times in us, ms or s as named.
 """
 
 from __future__ import annotations
@@ -207,10 +212,15 @@ def build_registered(name: str):
     return build_planner(cfg.planner, cfg.gains)
 
 
-def step_costs(sizes, budget_s: float, lo: int, hi: int, seed: int, log=print) -> tuple[list, list]:
-    """Rows of ``step_cost`` and ``skipped`` (section 1)."""
+def step_costs(sizes, budget_s: float, lo: int, hi: int, seed: int, reset_limit_s: float,
+               log=print) -> tuple[list, list, list]:
+    """Rows of ``step_cost``, ``skipped`` (planners that cannot be built) and
+    ``skipped_cells`` (section 1). A planner's state is built once per scene
+    (``planner_state``, its reset: ORCA's builds RVO2's obstacle tree) and
+    its wall time reported as ``reset_s``. A cell is skipped when the reset
+    at the previous N, grown as N^2, would take longer than reset_limit_s."""
     scene, planner_state, time_step, _ = scene_source()
-    rows, skipped = [], []
+    rows, skipped, skipped_cells = [], [], []
     planners = {}
     for name in REGISTRY:
         try:
@@ -221,10 +231,22 @@ def step_costs(sizes, budget_s: float, lo: int, hi: int, seed: int, log=print) -
     for name, planner in planners.items():
         modes = planner.modes if name == "iapf_mvvo" else planner.modes[:1]
         for mode in modes:
-            for n in sizes:
-                for kind in KINDS:
-                    obs, rng = scene(n, kind == "moving", seed)
+            for kind in KINDS:
+                moving = kind == "moving"
+                last = None  # (n, reset seconds) of the previous size
+                for n in sizes:
+                    if last is not None and last[1] * (n / last[0]) ** 2 > reset_limit_s:
+                        reason = (f"its reset took {last[1]:.1f} s at N={last[0]}: about "
+                                  f"{last[1] * (n / last[0]) ** 2:.0f} s expected at N={n} (limit {reset_limit_s:g} s)")
+                        skipped_cells.append({"planner": name, "mode": mode, "n": n, "moving": moving,
+                                              "reason": reason})
+                        log(f"  skipping {name} ({mode}), N={n} {kind}: {reason}")
+                        continue
+                    obs, rng = scene(n, moving, seed)
+                    t0 = time.perf_counter()
                     state = planner_state(planner, obs, rng, mode)
+                    reset_s = time.perf_counter() - t0
+                    last = (n, reset_s)
                     _, _, diag = planner.step(obs, state)
                     if mode != planner.modes[0] and diag.mode != mode:
                         raise RuntimeError(f"{name} left mode {mode} in the timed step ({diag.mode})")
@@ -232,9 +254,10 @@ def step_costs(sizes, budget_s: float, lo: int, hi: int, seed: int, log=print) -
                     planner.step(obs, state)
                     estimate = (time.perf_counter() - t0) * 1e6
                     us = time_step(planner, obs, state, repeats_for(estimate, budget_s, lo, hi))
-                    rows.append({"planner": name, "mode": mode, "n": n, "moving": kind == "moving", **quantiles(us)})
+                    rows.append({"planner": name, "mode": mode, "n": n, "moving": moving, **quantiles(us),
+                                 "reset_s": reset_s})
             log(f"  {name} ({mode}) done")
-    return rows, skipped
+    return rows, skipped, skipped_cells
 
 
 def profile_step(row: dict, seed: int, calls: int, top: int = 15) -> dict:
@@ -337,6 +360,8 @@ def step_targets(rows: list, orca: list, sizes) -> list:
         for planner, mode in dict.fromkeys((r["planner"], r["mode"]) for r in rows):
             for kind in KINDS:
                 moving = kind == "moving"
+                if (planner, mode, 10000, moving) not in cost or (planner, mode, 1000, moving) not in cost:
+                    continue
                 ratio = cost[planner, mode, 10000, moving] / cost[planner, mode, 1000, moving]
                 label = f"{kind}, {planner}" + (f" ({mode} mode)" if planner == "iapf_mvvo" else "")
                 out.append(target("cost(10000) / cost(1000)", label, ratio))
@@ -424,22 +449,25 @@ def process_seconds(code: str, repeats: int = 3) -> float:
 
 
 def in_process_jobs(seeds: int, tmp: Path) -> dict:
-    """Mean wall time [s] per job of the sweep's jobs run in this process:
-    composing the job's config, and research.run.run (scenario drawn,
-    episode, log, metrics) with the log and without it."""
+    """Per job of the sweep's jobs run in this process, mean wall and CPU
+    time [s] of composing the job's config and of research.run.run
+    (scenario drawn, episode, log, metrics), with the log and without it."""
     from research.run import run
 
-    times = {"compose": [], "logged": [], "unlogged": []}
+    times: dict[str, list] = {}
     for planner in ("iapf", "iapf_mvvo"):
         for seed in range(seeds):
             for logged in (True, False):
-                t0 = time.perf_counter()
+                w0, c0 = time.perf_counter(), time.process_time()
                 cfg = compose_run_config(["family=random_clutter", f"planner={planner}", f"seed={seed}",
                                           f"log.enabled={str(logged).lower()}"])
-                times["compose"].append(time.perf_counter() - t0)
-                t0 = time.perf_counter()
+                w1, c1 = time.perf_counter(), time.process_time()
                 run(cfg, tmp / f"{planner}_{seed}_{logged}", f"bench sweep {planner} {seed}")
-                times["logged" if logged else "unlogged"].append(time.perf_counter() - t0)
+                w2, c2 = time.perf_counter(), time.process_time()
+                name = "logged" if logged else "unlogged"
+                for key, value in ((f"compose_{name}_s", w1 - w0), (f"compose_{name}_cpu_s", c1 - c0),
+                                   (f"run_{name}_s", w2 - w1), (f"run_{name}_cpu_s", c2 - c1)):
+                    times.setdefault(key, []).append(value)
     return {k: float(np.mean(v)) for k, v in times.items()}
 
 
@@ -460,32 +488,35 @@ def sweep_throughput(seeds: int, tmp: Path, diagnose: bool, log=print) -> dict:
 
 
 def sweep_overhead(seeds: int, runs: list, tmp: Path) -> dict:
-    """Where the sweep's time goes. A sweep of one job per worker count is
-    the fixed start-up (Python, Hydra, imports; with 2 workers also joblib's
-    loky worker processes, each importing research.run; with 1 worker joblib
-    runs the jobs in the launching process). The rest of a sweep, divided by
-    its other jobs, is the cost of one job, set against the same job in this
-    process. ``ideal_speedup``: what the start-ups and the one-worker job
-    cost allow with two free cores."""
+    """Where the sweep's time goes, in CPU time as well as wall time (the
+    CPU time does not grow when other work takes the cores). A sweep of one
+    job per worker count is the fixed start-up (Python, Hydra, imports; with
+    2 workers also joblib's loky worker processes, each importing
+    research.run; with 1 worker joblib runs the jobs in the launching
+    process). The rest of a sweep, divided by its other jobs, is the cost
+    of one job, set against the same job in this process. ``ideal_speedup``:
+    what these CPU costs allow on two free cores."""
     jobs = 2 * seeds
-    one = {w: run_sweep(w, 1, tmp / f"sweep_small_{w}", ("planner=iapf",))["seconds"] for w in (1, 2)}
+    one = {w: run_sweep(w, 1, tmp / f"sweep_small_{w}", ("planner=iapf",)) for w in (1, 2)}
     job = in_process_jobs(min(seeds, 5), tmp / "in_process")
-    per_job = {r["workers"]: (r["seconds"] - one[r["workers"]]) / (jobs - 1) for r in runs}
+    per_job = {r["workers"]: (r["seconds"] - one[r["workers"]]["seconds"]) / (jobs - 1) for r in runs}
+    per_job_cpu = {r["workers"]: (r["cpu_s"] - one[r["workers"]]["cpu_s"]) / (jobs - 1) for r in runs}
     start = process_seconds("pass")
-    ideal = runs[0]["seconds"] / (one[2] + (jobs - 1) * per_job[1] / 2)
+    serial = one[1]["cpu_s"] + (jobs - 1) * per_job_cpu[1]
+    parallel = one[2]["cpu_s"] + (jobs - 1) * per_job_cpu[2] / 2  # the start-up counted as if serial
     return {
         "python_start_s": start,
-        "import_rerun_s": process_seconds("import rerun") - start,
         "import_research_run_s": process_seconds("import research.run") - start,
-        "sweep_of_one_job_s": {str(w): s for w, s in one.items()},
-        "per_job_s": {str(w): s for w, s in per_job.items()},
-        "compose_in_process_s": job["compose"],
-        "episode_in_process_s": job["logged"],
-        "episode_in_process_unlogged_s": job["unlogged"],
-        # one worker: what a job costs beyond composing its config and running it
-        # (Hydra's job set-up: .hydra/ files, logging, the launcher's bookkeeping)
-        "per_job_overhead_s": per_job[1] - job["compose"] - job["logged"],
-        "ideal_speedup": ideal,
+        "import_rerun_s": process_seconds("import rerun") - start,
+        "sweep_of_one_job_s": {str(w): r["seconds"] for w, r in one.items()},
+        "sweep_of_one_job_cpu_s": {str(w): r["cpu_s"] for w, r in one.items()},
+        "per_job_s": {str(w): v for w, v in per_job.items()},
+        "per_job_cpu_s": {str(w): v for w, v in per_job_cpu.items()},
+        "in_process": job,
+        # CPU per job in the one-worker sweep beyond composing its config and
+        # running it: Hydra's job set-up (.hydra/ files, logging) and the launcher
+        "per_job_overhead_cpu_s": per_job_cpu[1] - job["compose_logged_cpu_s"] - job["run_logged_cpu_s"],
+        "ideal_speedup": serial / parallel,
     }
 
 
@@ -637,6 +668,9 @@ def render(result: dict) -> str:
         for planner, mode in dict.fromkeys((r["planner"], r["mode"]) for r in rows):
             label = planner if planner != "iapf_mvvo" else f"iapf_mvvo ({mode} mode)"
             cells = {r["n"]: _cell(r) for r in rows if (r["planner"], r["mode"], r["moving"]) == (planner, mode, moving)}
+            for c in result["skipped_cells"]:
+                if (c["planner"], c["mode"], c["moving"]) == (planner, mode, moving):
+                    cells[c["n"]] = "skipped: reset too slow"
             lines.append(f"| {label} | " + " | ".join(cells.get(n, "") for n in sizes) + " |")
         if orca:
             cells = [_cell(orca[n, moving]) if (n, moving) in orca else "" for n in sizes]
@@ -644,6 +678,13 @@ def render(result: dict) -> str:
         lines.append("")
     for s in result["skipped"]:
         lines.append(f"- skipped {s['planner']}: {s['reason']}")
+    for c in result["skipped_cells"]:
+        kind = "moving" if c["moving"] else "static"
+        lines.append(f"- skipped {c['planner']} ({c['mode']} mode), N={c['n']} {kind}: {c['reason']}")
+    slow = [r for r in rows if r["reset_s"] >= 1.0]
+    if slow:
+        lines.append("- planner resets of 1 s or more (not in the step times): " + ", ".join(
+            f"{r['planner']} N={r['n']} {'moving' if r['moving'] else 'static'} {r['reset_s']:.1f} s" for r in slow))
     if orca:
         lines += ["", f"ORCA reference: pyrvo RVOSimulator with the robot and N obstacle agents, every agent "
                       f"running ORCA (neighbor_dist {ORCA_NEIGHBOR_DIST} m, max_neighbors {ORCA_MAX_NEIGHBORS}, "
@@ -679,16 +720,21 @@ def render(result: dict) -> str:
         o = s["overhead"]
         lines += [
             "Where the time goes (the target is missed):", "",
-            f"- start-up, a sweep of one job: {o['sweep_of_one_job_s']['1']:.2f} s with 1 worker (joblib runs it in "
-            f"the launching process), {o['sweep_of_one_job_s']['2']:.2f} s with 2 (two loky worker processes, each "
-            f"importing research.run: {o['import_research_run_s']:.2f} s, of which rerun "
-            f"{o['import_rerun_s']:.2f} s; Python itself {o['python_start_s']:.2f} s)",
-            f"- each further job: {o['per_job_s']['1']:.3f} s with 1 worker, {o['per_job_s']['2']:.3f} s with 2 "
-            "(the wall time per job; 2 free cores would halve it)",
-            f"- the same job in this process: compose {o['compose_in_process_s']:.3f} s, run "
-            f"{o['episode_in_process_s']:.3f} s logged ({o['episode_in_process_unlogged_s']:.3f} s unlogged)",
-            f"- per job beyond compose + run, 1 worker (Hydra's job set-up): {o['per_job_overhead_s']:.3f} s",
-            f"- speed-up these costs allow on two free cores: {o['ideal_speedup']:.2f}", "",
+            f"- start-up, a sweep of one job: {o['sweep_of_one_job_s']['1']:.2f} s wall, "
+            f"{o['sweep_of_one_job_cpu_s']['1']:.2f} s CPU with 1 worker (joblib runs the jobs in the launching "
+            f"process); {o['sweep_of_one_job_s']['2']:.2f} s wall, {o['sweep_of_one_job_cpu_s']['2']:.2f} s CPU with "
+            f"2 (two loky worker processes). Python starts in {o['python_start_s']:.2f} s, import research.run "
+            f"takes {o['import_research_run_s']:.2f} s, and the first logged job imports rerun: "
+            f"{o['import_rerun_s']:.2f} s",
+            f"- each further job: {o['per_job_s']['1']:.3f} s wall, {o['per_job_cpu_s']['1']:.3f} s CPU with 1 "
+            f"worker; {o['per_job_s']['2']:.3f} s wall, {o['per_job_cpu_s']['2']:.3f} s CPU with 2 "
+            "(two free cores would halve the wall time)",
+            f"- the same job in this process: compose {o['in_process']['compose_logged_cpu_s']:.3f} s CPU, run "
+            f"{o['in_process']['run_logged_cpu_s']:.3f} s CPU logged "
+            f"({o['in_process']['run_unlogged_cpu_s']:.3f} s unlogged)",
+            f"- CPU per job beyond compose + run, 1 worker (Hydra's job set-up, the launcher): "
+            f"{o['per_job_overhead_cpu_s']:.3f} s",
+            f"- speed-up these CPU costs allow on two free cores: {o['ideal_speedup']:.2f}", "",
         ]
 
     p = result.get("profile")
@@ -724,11 +770,13 @@ def main(argv: list[str] | None = None) -> int:
                         help="most calls per timed step (default 2000, quick 50); fewer when one call is slow")
     parser.add_argument("--budget", type=float, default=None,
                         help="[s] timing budget per planner, size and kind (default 1.0, quick 0.02)")
-    parser.add_argument("--log-repeats", type=int, default=None, help="logged episodes per planner (default 5, quick 1)")
+    parser.add_argument("--log-repeats", type=int, default=None, help="logged episodes per planner (default 7, quick 1)")
     parser.add_argument("--sweep-seeds", type=int, default=None,
                         help="seeds of the sweep; jobs = 2 x seeds (default 20, quick 2)")
     parser.add_argument("--long-steps", type=int, default=None, help="steps of the long episode (default 100000, quick 200)")
     parser.add_argument("--seed", type=int, default=0, help="the scenes' seed")
+    parser.add_argument("--reset-limit", type=float, default=None,
+                        help="[s] skip a size whose planner reset would take longer (default 120, quick 5)")
     parser.add_argument("--profile", action="store_true",
                         help="also cProfile the slowest planner step (the top functions by own time)")
     parser.add_argument("--long-child", nargs=2, metavar=("STEPS", "OUT"), help=argparse.SUPPRESS)
@@ -741,23 +789,29 @@ def main(argv: list[str] | None = None) -> int:
     hi = args.repeats or (50 if quick else 2000)
     lo = min(hi, 3 if quick else 20)
     budget = args.budget if args.budget is not None else (0.02 if quick else 1.0)
-    log_repeats = args.log_repeats or (1 if quick else 5)
+    log_repeats = args.log_repeats or (1 if quick else 7)
     sweep_seeds = args.sweep_seeds or (2 if quick else 20)
     long_steps = args.long_steps or (200 if quick else 100_000)
-    progress = lambda text: print(text, file=sys.stderr, flush=True)  # noqa: E731
+    reset_limit = args.reset_limit if args.reset_limit is not None else (5.0 if quick else 120.0)
+    started = time.perf_counter()
+
+    def progress(text: str) -> None:
+        print(f"[{time.perf_counter() - started:6.1f} s] {text}", file=sys.stderr, flush=True)
+
 
     register_configs()
     result: dict = {
         "machine": machine(),
         "options": {"quick": quick, "sizes": list(sizes), "max_repeats": hi, "min_repeats": lo,
                     "budget_s": budget, "log_repeats": log_repeats, "sweep_seeds": sweep_seeds,
-                    "long_steps": long_steps, "seed": args.seed, "scenes": scene_source()[3]},
+                    "long_steps": long_steps, "reset_limit_s": reset_limit, "seed": args.seed, "scenes": scene_source()[3]},
     }
     with tempfile.TemporaryDirectory(prefix="bench_") as tmp, \
             initialize_config_dir(version_base="1.3", config_dir=str(CONF)):
         tmp = Path(tmp)
         progress("1. planner steps")
-        result["step_cost"], result["skipped"] = step_costs(sizes, budget, lo, hi, args.seed, progress)
+        result["step_cost"], result["skipped"], result["skipped_cells"] = step_costs(
+            sizes, budget, lo, hi, args.seed, reset_limit, progress)
         if args.profile:
             slowest = max(result["step_cost"], key=lambda r: r["median_us"])
             progress(f"   profiling {slowest['planner']} ({slowest['mode']}), N={slowest['n']}")

@@ -10,10 +10,10 @@ import math
 
 import pytest
 
-from research.bench import QUICK_SIZES, main
+from research.bench import QUICK_SIZES, main, render
 from research.planners import REGISTRY
 
-STEP_KEYS = {"planner", "mode", "n", "moving", "median_us", "q10_us", "q90_us", "repeats"}
+STEP_KEYS = {"planner", "mode", "n", "moving", "median_us", "q10_us", "q90_us", "repeats", "reset_s"}
 ORCA_KEYS = {"n", "moving", "agents", "median_us", "q10_us", "q90_us", "repeats"}
 TARGET_KEYS = {"name", "kind", "value", "limit", "comparison", "met"}
 LOG_KEYS = {"planner", "steps", "unlogged_ms", "logged_ms", "ratio", "log_us_per_step"}
@@ -34,7 +34,7 @@ def report(tmp_path_factory):
 
 
 def test_every_section_is_there(report):
-    assert {"machine", "options", "step_cost", "skipped", "orca_reference", "targets", "logging", "sweep",
+    assert {"machine", "options", "step_cost", "skipped", "skipped_cells", "orca_reference", "targets", "logging", "sweep",
             "long_episode"} <= set(report)
     m = report["machine"]
     assert {"cpu", "cores", "ram_bytes", "python", "numpy", "rerun", "git_commit"} <= set(m)
@@ -48,6 +48,10 @@ def test_every_planner_has_a_row_per_size_and_kind(report):
     assert all(set(r) == STEP_KEYS for r in rows)
     cells = {(r["planner"], r["mode"], r["n"], r["moving"]) for r in rows}
     assert len(cells) == len(rows)
+    # a size whose reset would be too slow is listed with its reason instead
+    for c in report["skipped_cells"]:
+        assert c["reason"] and (c["planner"], c["mode"], c["n"], c["moving"]) not in cells
+        cells.add((c["planner"], c["mode"], c["n"], c["moving"]))
     for name in REGISTRY:
         if name in skipped:
             continue
@@ -58,6 +62,7 @@ def test_every_planner_has_a_row_per_size_and_kind(report):
     for r in rows:
         assert all(positive(r[k]) for k in ("median_us", "q10_us", "q90_us", "repeats"))
         assert r["q10_us"] <= r["median_us"] <= r["q90_us"]
+        assert math.isfinite(r["reset_s"]) and r["reset_s"] >= 0
 
 
 def test_orca_reference_and_targets(report):
@@ -65,6 +70,7 @@ def test_orca_reference_and_targets(report):
     if orca:  # pyrvo installed
         assert all(set(r) == ORCA_KEYS and positive(r["median_us"]) and r["agents"] == r["n"] + 1 for r in orca)
         assert {(r["n"], r["moving"]) for r in orca} == {(n, m) for n in QUICK_SIZES for m in (False, True)}
+        assert "N+1 agents" in render(report)  # the table says what do_step covers
     targets = report["targets"]
     assert all(set(t) == TARGET_KEYS and positive(t["value"]) and isinstance(t["met"], bool) for t in targets)
     names = {t["name"] for t in targets}
@@ -87,3 +93,15 @@ def test_logging_sweep_and_long_episode(report):
     assert set(long) == LONG_KEYS
     assert long["steps"] == long["requested_steps"] == 50 and long["outcome"] == "timeout"
     assert all(positive(long[k]) for k in ("seconds", "peak_rss_kib", "rrd_bytes"))
+
+
+def test_the_sweep_diagnosis_renders(report):
+    # the full run measures it only when the speed-up is missed; its keys, rendered
+    both = {"1": 1.0, "2": 1.5}
+    in_process = {f"{what}_{log}{cpu}_s": 0.5 for what in ("compose", "run") for log in ("logged", "unlogged")
+                  for cpu in ("", "_cpu")}
+    overhead = {"python_start_s": 0.05, "import_research_run_s": 0.4, "import_rerun_s": 0.5,
+                "sweep_of_one_job_s": both, "sweep_of_one_job_cpu_s": both, "per_job_s": both,
+                "per_job_cpu_s": both, "in_process": in_process, "per_job_overhead_cpu_s": 0.1, "ideal_speedup": 1.8}
+    text = render({**report, "sweep": {**report["sweep"], "overhead": overhead}})
+    assert "Where the time goes" in text and "1.80" in text
