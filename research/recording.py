@@ -321,7 +321,12 @@ class Recorder:
         self._open = True
 
         # send_properties=False: no wall-clock start time in the file.
-        self.rec = rr.RecordingStream(application_id, recording_id=recording_id, send_properties=False)
+        # batcher NEVER: logged (batched) data leaves only at our explicit
+        # flushes, before each column batch, so the chunks' order in the file
+        # does not depend on the batcher's wall-clock tick (under load it did:
+        # the same run gave files `rerun rrd compare` called different).
+        self.rec = rr.RecordingStream(application_id, recording_id=recording_id, send_properties=False,
+                                      batcher_config=rr.ChunkBatcherConfig.NEVER())
         if not rr.is_enabled(self.rec):
             raise RuntimeError(
                 "rerun logging is disabled (environment RERUN=off) but a Recorder was asked for: "
@@ -508,6 +513,7 @@ class Recorder:
         frames, self._frames = self._frames, []
         if not frames:
             return
+        self.rec.flush()  # batched static data first: a deterministic chunk order
         chunk = _Chunk(self.rec, frames, self._visible)
         self._send_world(chunk, frames)
         decisions, self._prev_mode = _unpack(frames, self.modes, self._prev_mode)
