@@ -242,6 +242,89 @@ class HybridConfig:
 
 
 @dataclass
+class DWAConfig:
+    """Dynamic Window Approach, holonomic variant (research/planners/dwa.py)."""
+
+    # [s] how long each candidate velocity is held in its rollout: the time
+    # it must keep clear of every moving disc to be admissible, and the span
+    # of the clearance term. (Against static discs Fox et al.'s braking rule
+    # applies: clear for dt + |v| / (2 max_accel).) 2 s: at 0.5 m/s a 1 m
+    # look-ahead, and the 0.8 m an obstacle at 0.4 m/s covers, several
+    # braking distances (0.125 m). Measured on 40 seeds each of crossing,
+    # crowd and random_clutter: 1, 2 and 3 s give the same outcomes within
+    # one episode per family.
+    horizon: float = 2.0
+    # Window samples: the polar grid of the VO planners' RV samples, centred
+    # on the current velocity, plus the current and the zero velocity.
+    # 36 x 5 = 180 candidates: a 10 deg heading resolution.
+    n_headings: int = 36
+    n_speeds: int = 5
+    # Objective weights (Fox et al.'s alpha, beta, gamma), each term in
+    # [-1, 1] or [0, 1]; their ratio 2 : 0.2 : 0.2 is Fox et al.'s, heading
+    # first. (w_clearance 0.2 or 0.5, w_speed 0 or 0.2 measured the same on
+    # the families, within one episode of 40.)
+    w_heading: float = 1.0
+    w_clearance: float = 0.1
+    w_speed: float = 0.1
+    # [m] clearance beyond this scores no better: farther obstacles should not
+    # push the robot off its course. 1 m, the size of the paper-like discs.
+    clearance_cap: float = 1.0
+    # [m] added to every inflated radius, as VOConfig.margin: a rollout that
+    # grazes an obstacle within rounding error counts as contact.
+    margin: float = 0.02
+    # No admissible velocity (only with moving obstacles, or in contact):
+    # "max_ttc" takes the window velocity with the latest first contact;
+    # "stop" brakes to the velocity closest to zero (Fox et al.'s literal
+    # reading: in their static world braking is always admissible). A robot
+    # that stops in front of a moving obstacle is hit anyway, so max_ttc.
+    # (The families measured the same with both.)
+    fallback: str = "max_ttc"
+
+
+@dataclass
+class ORCAConfig:
+    """Optimal Reciprocal Collision Avoidance through RVO2 (research/planners/orca.py)."""
+
+    # [m] agents (moving discs; every disc with static_obstacles "agents")
+    # farther than this are ignored. 5 m: the robot's 0.5 m/s plus an
+    # obstacle's 0.4 m/s close 4.5 m within time_horizon.
+    neighbor_dist: float = 5.0
+    # The nearest this many agents within neighbor_dist constrain the robot.
+    # RVO2's usual 10. With static_obstacles "agents" a wall's discs (0.05 m
+    # apart) fill the slots and crowd out a moving disc: measured, corridor
+    # family seed 17 collides that way.
+    max_neighbors: int = 10
+    # [s] ORCA's tau for agents: velocities that keep clear of every agent for
+    # this long are allowed. 5 s, as in RVO2's examples (5-15 s). Measured on
+    # 60 seeds each of the crossing and crowd families: 2 s reaches 117/120
+    # (one collision), 5 s 118/120 (none), 10 s 118/120 (one collision).
+    time_horizon: float = 5.0
+    # [s] tau for RVO2's polygon obstacles (the static discs with
+    # static_obstacles "polygons"). Shorter than time_horizon: a static
+    # obstacle cannot come at the robot, so it may run close along it. 1 s at
+    # 0.5 m/s: 0.5 m. (2 s measured the same on the families.)
+    time_horizon_obst: float = 1.0
+    # [m] added to the robot's radius in RVO2, as VOConfig.margin: RVO2
+    # computes in single precision, and the loop's acceleration limit lets
+    # the executed velocity lag ORCA's.
+    margin: float = 0.02
+    # ORCA assumes every agent takes half of the avoidance; our obstacles do
+    # not react. False: the robot takes all of it (the obstacles' velocities
+    # are mirrored, see the planner's docstring). True: RVO2's reciprocal
+    # half, ORCA as published.
+    reciprocal: bool = False
+    # Static discs as RVO2 "polygons": one convex polygon per disc or wall,
+    # RVO2's own one-sided treatment of static obstacles, with
+    # time_horizon_obst; or as "agents" that keep their zero velocity (every
+    # disc an agent). Polygons, measured: oscillation is reached (agents:
+    # stuck head-on in front of the disc), no collision in the corridor
+    # family (agents: one in 20), and a wall costs nothing per step (agents:
+    # narrow_corridor 170-230 us per step instead of 35).
+    static_obstacles: str = "polygons"
+    polygon_sides: int = 16  # sides of the polygon circumscribing a disc: 2% larger than the disc
+
+
+@dataclass
 class PlannerConfig:
     name: str = MISSING
 
@@ -277,12 +360,26 @@ class IAPFMVVOPlannerConfig(PlannerConfig):
     hybrid: HybridConfig = field(default_factory=HybridConfig)
 
 
+@dataclass
+class DWAPlannerConfig(PlannerConfig):
+    name: str = "dwa"
+    dwa: DWAConfig = field(default_factory=DWAConfig)
+
+
+@dataclass
+class ORCAPlannerConfig(PlannerConfig):
+    name: str = "orca"
+    orca: ORCAConfig = field(default_factory=ORCAConfig)
+
+
 PLANNER_SCHEMAS: dict[str, type[PlannerConfig]] = {
     "apf": APFPlannerConfig,
     "iapf": IAPFPlannerConfig,
     "vo": VOPlannerConfig,
     "iapf_sa": IAPFSAPlannerConfig,
     "iapf_mvvo": IAPFMVVOPlannerConfig,
+    "dwa": DWAPlannerConfig,
+    "orca": ORCAPlannerConfig,
 }
 
 # --------------------------------------------------------------------------

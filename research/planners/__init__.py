@@ -10,13 +10,15 @@ from __future__ import annotations
 from typing import Callable
 
 from research.config import (
-    APFPlannerConfig, GainsConfig, IAPFMVVOPlannerConfig, IAPFPlannerConfig, IAPFSAPlannerConfig,
-    PlannerConfig, VOPlannerConfig,
+    APFPlannerConfig, DWAPlannerConfig, GainsConfig, IAPFMVVOPlannerConfig, IAPFPlannerConfig,
+    IAPFSAPlannerConfig, ORCAPlannerConfig, PlannerConfig, VOPlannerConfig,
 )
 from research.planners.annealing import IAPFSA
 from research.planners.apf import APF, IAPF
 from research.planners.base import Planner
+from research.planners.dwa import DWA
 from research.planners.hybrid import IAPFMVVO
+from research.planners.orca import build_orca
 from research.planners.velocity_obstacle import VOPlanner
 
 Builder = Callable[[PlannerConfig, GainsConfig], Planner]
@@ -28,6 +30,9 @@ REGISTRY: dict[str, tuple[type[PlannerConfig], Builder]] = {
     "vo_mv": (VOPlannerConfig, lambda p, g: VOPlanner(p.vo, "mv")),
     "iapf_sa": (IAPFSAPlannerConfig, lambda p, g: IAPFSA(g, p.stuck, p.sa)),
     "iapf_mvvo": (IAPFMVVOPlannerConfig, lambda p, g: IAPFMVVO(g, p.stuck, p.vo, p.hybrid)),
+    "dwa": (DWAPlannerConfig, lambda p, g: DWA(p.dwa)),
+    # imports the optional pyrvo only here: a ConfigError saying how to install it when missing
+    "orca": (ORCAPlannerConfig, lambda p, g: build_orca(p.orca)),
 }
 
 

@@ -1,0 +1,3 @@
+# DWA reads no potential-field gains; the schema's defaults are kept.
+defaults:
+  - base_gains
