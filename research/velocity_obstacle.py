@@ -54,6 +54,7 @@ Fallback chain of TG and MV (``VOChoice.fallback``)
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -86,6 +87,13 @@ _FAN_MARGIN = 1e-12  # [rad]
 _FAN_MAX_HALF_ANGLE = 1.5  # [rad]
 # The covering prefilter pays only with many cones; it holds at most this many.
 _COVER_MIN, _COVER_SIZE = 48, 12
+# Above this many curve pairs the pairwise vertices are formed only for the
+# pairs that meet in a cell of a quadtree over RV not covered by one cone;
+# cells are split until they hold at most _LEAF_PAIRS pairs or reach
+# _GRID_DEPTH levels. Below the threshold the quadtree costs more than it saves.
+_GRID_MIN_PAIRS = 2000
+_LEAF_PAIRS = 28
+_GRID_DEPTH = 10
 
 
 # --------------------------------------------------------------------------
@@ -554,7 +562,13 @@ def rav_samples(samples: np.ndarray, cones: Cones) -> np.ndarray:
     Returns (K', 2) [m/s], K' <= K, in the input order.
     """
     pts = _points(samples, "samples")
-    return pts[~in_union(pts, cones)]
+    if pts.shape[0] == 0 or cones.n == 0:
+        return pts
+    # Only the cones that can meet a disc around the samples can hold one
+    # (the test is conservative): far obstacles cost one vectorised pass.
+    centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+    keep = _cone_meets_disc(cones, centre, float(_norm(pts - centre).max()), use_horizon=True)
+    return pts[~_any_hit(pts, _cone_data(cones, keep))]
 
 
 # --------------------------------------------------------------------------
@@ -991,6 +1005,110 @@ def _line_pair_blocks(points: np.ndarray):
         yield a[distinct], b[distinct]
 
 
+def _cover_depth(cd: _ConeData, x: float, y: float) -> np.ndarray:
+    """(M,) [m/s] how deep the velocity (x, y) lies in each untruncated VO_i
+    of ``cd``: its distance to the boundary when inside (> 0), and when
+    outside minus a lower bound of its distance to the cone (the distance to
+    the edge lines; the boundary line for a robot inside). The formulas of
+    ``_disc_inside_some_cone``."""
+    wx, wy = x - cd.ux, y - cd.uy
+    b = cd.x0x * wx + cd.x0y * wy
+    cr = np.abs(cd.x0x * wy - cd.x0y * wx)
+    d2 = cd.x0x * cd.x0x + cd.x0y * cd.x0y
+    cone = (cd.radius * -b - np.sqrt(np.maximum(cd.gap, 0.0)) * cr) / d2
+    return np.where(cd.gap <= 0.0, -b / np.sqrt(d2), cone)
+
+
+def _uncovered_pairs(
+    scene: _Scene, lp: np.ndarray, ld: np.ndarray, llo: np.ndarray, cc: np.ndarray, cr: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The curve pairs (line-line, line-circle, circle-circle; (K, 2) index
+    arrays, sorted, i < j within one kind) that meet in a quadtree cell of
+    RV no single cone covers.
+
+    A vertex in a cell that lies, with a margin far above rounding and the
+    nudge, inside one open VO_i is not free, nor are its nudged copies: the
+    pairs that meet only in such cells, or outside RV, can be skipped. Every
+    other pair of the full enumeration is kept, so the free vertices are
+    the same. Cells are squares; a curve is listed for a cell when it passes
+    within its circumscribed circle."""
+    rv, tol = scene.rv, 10.0 * scene.delta
+    margin = 1e-9 * rv.scale + 2.0 * scene.delta
+    cd = scene.cd
+    d2 = cd.x0x * cd.x0x + cd.x0y * cd.x0y
+    usable = (d2 > 0.0) & (cd.radius > 0.0) & ((cd.gap <= 0.0) | np.isinf(cd.horizon))
+    cones = _ConeData(*(a[usable] for a in cd[:-1]), cd.horizon)
+    centre, radius = _rv_bounding_disc(rv)
+    n_lines, n_circles = lp.shape[0], cr.shape[0]
+    at_zero = np.all(lp == 0.0, axis=1)
+    stack = [(float(centre[0]), float(centre[1]), radius + 2.0 * tol + margin,
+              np.arange(n_lines), np.arange(n_circles), np.arange(cones.radius.shape[0]), 0)]
+    ll, lc, cc_ = [], [], []
+    while stack:
+        x, y, half, li, ci, ko, level = stack.pop()
+        reach = half * math.sqrt(2.0)
+        if ko.shape[0]:
+            sub = _ConeData(*(a[ko] for a in cones[:-1]), cones.horizon)
+            depth = _cover_depth(sub, x, y)
+            if np.any(depth >= reach + margin):
+                continue
+            ko = ko[depth > -(reach + margin)]
+        if li.shape[0]:
+            px, py, dx, dy = lp[li, 0], lp[li, 1], ld[li, 0], ld[li, 1]
+            t = np.maximum(llo[li], dx * (x - px) + dy * (y - py))
+            qx, qy = px + t * dx - x, py + t * dy - y
+            li = li[np.sqrt(qx * qx + qy * qy) <= reach + tol]
+        if ci.shape[0]:
+            mx, my = cc[ci, 0] - x, cc[ci, 1] - y
+            ci = ci[np.abs(np.sqrt(mx * mx + my * my) - cr[ci]) <= reach + tol]
+        work = _pair_count(at_zero[li], ci.shape[0])
+        if work == 0:
+            continue
+        if work <= _LEAF_PAIRS or level >= _GRID_DEPTH:
+            i, j = np.triu_indices(li.shape[0], 1)
+            ll.append(np.stack([li[i], li[j]], axis=1))
+            lc.append(np.stack([np.repeat(li, ci.shape[0]), np.tile(ci, li.shape[0])], axis=1))
+            i, j = np.triu_indices(ci.shape[0], 1)
+            cc_.append(np.stack([ci[i], ci[j]], axis=1))
+            continue
+        q = 0.5 * half
+        for sx, sy in ((-q, -q), (q, -q), (-q, q), (q, q)):
+            stack.append((x + sx, y + sy, q, li, ci, ko, level + 1))
+
+    def unique(parts: list[np.ndarray], n: int) -> np.ndarray:
+        if not parts:
+            return np.zeros((0, 2), dtype=np.intp)
+        codes = np.unique(np.concatenate(parts) @ np.array([max(n, 1), 1]))
+        return np.stack([codes // max(n, 1), codes % max(n, 1)], axis=1)
+
+    return unique(ll, n_lines), unique(lc, max(n_circles, 1)), unique(cc_, n_circles)
+
+
+def _pair_count(static_lines: np.ndarray, n_circles: int) -> int:
+    """How many curve pairs the pairwise step forms: rays from the origin
+    are paired with the other rays only, every other pair is formed."""
+    nz = int(np.count_nonzero(static_lines))
+    no = static_lines.shape[0] - nz
+    return nz * no + no * (no - 1) // 2 + static_lines.shape[0] * n_circles + n_circles * (n_circles - 1) // 2
+
+
+def _line_pairs_in_order(lp: np.ndarray, pairs: np.ndarray):
+    """The pairs of ``_line_pair_blocks`` that are among ``pairs`` (sorted,
+    i < j), in its order: static rays first (paired only with moving ones),
+    then moving pairs with distinct apexes."""
+    at_zero = np.all(lp == 0.0, axis=1)
+    a, b = pairs[:, 0], pairs[:, 1]
+    za, zb = at_zero[a], at_zero[b]
+    mixed = za != zb
+    z, o = np.where(za, a, b)[mixed], np.where(za, b, a)[mixed]
+    order = np.lexsort((o, z))
+    yield z[order], o[order]
+    moving = ~za & ~zb
+    a, b = a[moving], b[moving]
+    distinct = np.any(lp[a] != lp[b], axis=1)
+    yield a[distinct], b[distinct]
+
+
 def _pairwise_vertices(scene: _Scene, floor: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Vertices where two cone curves cross inside RV faster than ``floor``,
     with their two normals. Curves that cannot get faster than the floor
@@ -1008,13 +1126,22 @@ def _pairwise_vertices(scene: _Scene, floor: float) -> tuple[np.ndarray, np.ndar
 
     lp, ld, llo = c.line_point[lines], c.line_dir[lines], c.line_lo[lines]
     cc, cr = c.circle_centre[circles], c.circle_radius[circles]
-    for i, j in _line_pair_blocks(lp):
+    if _pair_count(np.all(lp == 0.0, axis=1), circles.shape[0]) > _GRID_MIN_PAIRS:
+        ll, lc, ccp = _uncovered_pairs(scene, lp, ld, llo, cc, cr)
+        line_pairs = _line_pairs_in_order(lp, ll)
+        line_circle_pairs = [(lc[s : s + _BLOCK, 0], lc[s : s + _BLOCK, 1]) for s in range(0, lc.shape[0], _BLOCK)]
+        circle_pairs = [(ccp[s : s + _BLOCK, 0], ccp[s : s + _BLOCK, 1]) for s in range(0, ccp.shape[0], _BLOCK)]
+    else:
+        line_pairs = _line_pair_blocks(lp)
+        line_circle_pairs = _pair_blocks(lines.shape[0], circles.shape[0])
+        circle_pairs = _pair_blocks(circles.shape[0])
+    for i, j in line_pairs:
         pts, n1, n2, _ = _line_line(lp[i], ld[i], llo[i], lp[j], ld[j], llo[j], tol)
         keep(pts, n1, n2)
-    for i, j in _pair_blocks(lines.shape[0], circles.shape[0]):
+    for i, j in line_circle_pairs:
         pts, n1, n2, _ = _line_circle(lp[i], ld[i], llo[i], cc[j], cr[j], tol)
         keep(pts, n1, n2)
-    for i, j in _pair_blocks(circles.shape[0]):
+    for i, j in circle_pairs:
         pts, n1, n2 = _circle_circle(cc[i], cr[i], cc[j], cr[j], tol)
         keep(pts, n1, n2)
     pts, n1, n2 = (np.concatenate(parts) for parts in zip(*found))

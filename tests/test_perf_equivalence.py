@@ -117,3 +117,28 @@ def test_planner_state_refuses_a_mode_the_planner_lacks():
     obs, rng = ps.scene(5, False, 0)
     with pytest.raises(ValueError, match="mode"):
         ps.planner_state(planner, obs, rng, "mvvo")
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_mv_and_tg_choose_the_same_with_and_without_the_uncovered_cell_pair_filter(seed, monkeypatch):
+    """The quadtree only skips curve pairs whose vertices are certainly in a
+    cone: forcing it on every decision changes no choice."""
+    rng = np.random.default_rng(seed)
+    obs, _ = ps.scene([60, 150, 300, 600][seed % 4], moving=seed % 3 != 0, seed=seed)
+    position = rng.uniform(-0.5, 0.5, 2)
+    v = rng.uniform(-0.35, 0.35, 2)
+    cones = vo.velocity_obstacles(
+        position, obs.radius, obs.obstacle_centers, obs.obstacle_radii, obs.obstacle_velocities,
+        horizon=[np.inf, 3.0][seed % 2], margin=0.02,
+    )
+    args = (position, obs.goal, v, 0.5, 1.0, [0.05, 0.3, 1.0][seed % 3], cones)
+    choices = []
+    for threshold in (0, 10**12):
+        monkeypatch.setattr(vo, "_GRID_MIN_PAIRS", threshold)
+        mv = vo.max_velocity(*args, half_angle=1.047, accept_stop=bool(seed % 2))
+        tg = vo.to_goal(*args)
+        choices.append((mv.velocity, mv.fallback, mv.half_angle_used, tg.velocity, tg.fallback))
+    (a, b) = choices
+    np.testing.assert_array_equal(a[0], b[0])
+    np.testing.assert_array_equal(a[3], b[3])
+    assert a[1:3] == b[1:3] and a[4] == b[4]
