@@ -290,7 +290,7 @@ def profile_step(row: dict, seed: int, calls: int, top: int = 15) -> dict:
 
     return {
         "planner": row["planner"], "mode": row["mode"], "n": row["n"], "moving": row["moving"], "calls": calls,
-        "total_s": total,
+        "total_s": total, "function_calls_per_step": sum(v[1] for v in stats.values()) / calls,
         "top": [{"function": where(k), "calls": v[1], "tottime_s": v[2], "cumtime_s": v[3],
                  "share": v[2] / total if total else 0.0} for k, v in entries],
     }
@@ -741,7 +741,9 @@ def render(result: dict) -> str:
     if p:
         kind = "moving" if p["moving"] else "static"
         lines += [f"## Profile of the slowest step: {p['planner']} ({p['mode']} mode), N={p['n']} {kind}, "
-                  f"{p['calls']} calls", "", "| function | calls | own time [s] | share | cumulative [s] |",
+                  f"{p['calls']} calls", "", f"{p['total_s'] / p['calls'] * 1e3:.1f} ms and "
+                  f"{p['function_calls_per_step']:.0f} Python-level function calls per step under the profiler.", "",
+                  "| function | calls | own time [s] | share | cumulative [s] |",
                   "|---|---|---|---|---|"]
         for t in p["top"]:
             lines.append(f"| `{t['function']}` | {t['calls']} | {t['tottime_s']:.3f} | {t['share']:.0%} | "

@@ -28,7 +28,8 @@ def positive(x) -> bool:
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
     out = tmp_path_factory.mktemp("bench") / "bench.json"
-    assert main(["--quick", "--repeats", "3", "--budget", "0", "--long-steps", "50", "--out", str(out)]) == 0
+    args = ["--quick", "--repeats", "3", "--budget", "0", "--long-steps", "50", "--profile", "--out", str(out)]
+    assert main(args) == 0
     assert not out.with_name(out.name + ".partial").exists()
     return json.loads(out.read_text())
 
@@ -78,6 +79,15 @@ def test_orca_reference_and_targets(report):
             "peak RSS of the long episode [MiB]"} <= names
     if orca:
         assert {"iapf / ORCA", "MVVO / ORCA"} <= names
+
+
+def test_the_slowest_step_is_profiled(report):
+    p = report["profile"]
+    slowest = max(report["step_cost"], key=lambda r: r["median_us"])
+    assert (p["planner"], p["mode"], p["n"], p["moving"]) == (slowest["planner"], slowest["mode"], slowest["n"],
+                                                             slowest["moving"])
+    assert p["top"] and all(t["function"] and t["calls"] >= 1 and t["tottime_s"] >= 0 for t in p["top"])
+    assert positive(p["total_s"]) and positive(p["function_calls_per_step"])
 
 
 def test_logging_sweep_and_long_episode(report):
