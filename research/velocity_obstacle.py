@@ -374,7 +374,7 @@ def velocity_obstacles(
     d = np.hypot(rel[:, 0], rel[:, 1])
     axis = np.where(d[:, None] > 0.0, rel / np.where(d > 0.0, d, 1.0)[:, None], np.array([1.0, 0.0]))
     with np.errstate(over="ignore"):  # d subnormal: the ratio saturates at 1 anyway
-        ratio = np.clip(inflated / np.where(d > 0.0, d, 1.0), 0.0, 1.0)
+        ratio = np.minimum(np.maximum(inflated / np.where(d > 0.0, d, 1.0), 0.0), 1.0)
     half = np.where(d > inflated, np.arcsin(ratio), np.pi / 2)
     arrays = [u, axis, half, d, inflated, rel]
     for a in arrays:
@@ -586,7 +586,7 @@ def _cone_meets_disc(cones: Cones, centre: np.ndarray, radius: float, *, use_hor
     z = centre - cones.apex
     zn = _norm(z)
     cos_phi = _dot(z, cones.axis) / np.where(zn > 0.0, zn, 1.0)
-    gap = np.arccos(np.clip(cos_phi, -1.0, 1.0)) - cones.half_angle
+    gap = np.arccos(np.minimum(np.maximum(cos_phi, -1.0), 1.0)) - cones.half_angle
     dist = np.where(gap <= 0.0, 0.0, np.where(gap >= np.pi / 2, zn, zn * np.sin(np.minimum(gap, np.pi / 2))))
     slack = 1e-9 * (radius + zn) + 1e-12
     meets = (dist <= radius + slack) & (cones.radius > 0.0) & (cones.distance > 0.0)
@@ -917,6 +917,10 @@ def _select_fastest(points: np.ndarray, scene: _Scene, alpha: float) -> np.ndarr
     ang = _angle_to(points, scene.ghat)
     ok = _in_rv(points, scene.rv) & (ang <= alpha + _WEDGE_TOLERANCE)
     points, ang = points[ok], ang[ok]
+    if scene.fan is not None and points.shape[0] > 64:
+        # Candidates _free rejects first are never chosen: not worth sorting.
+        out = ~_fan_hits(points, scene.fan)
+        points, ang = points[out], ang[out]
     speed = _norm(points)
     order = np.argsort(-speed, kind="stable")
     points, speed, ang = points[order], speed[order], ang[order]
@@ -1126,7 +1130,10 @@ def _pairwise_vertices(scene: _Scene, floor: float) -> tuple[np.ndarray, np.ndar
 
     lp, ld, llo = c.line_point[lines], c.line_dir[lines], c.line_lo[lines]
     cc, cr = c.circle_centre[circles], c.circle_radius[circles]
-    if _pair_count(np.all(lp == 0.0, axis=1), circles.shape[0]) > _GRID_MIN_PAIRS:
+    n_pairs = _pair_count(np.all(lp == 0.0, axis=1), circles.shape[0])
+    if n_pairs == 0:
+        return found[0]
+    if n_pairs > _GRID_MIN_PAIRS:
         ll, lc, ccp = _uncovered_pairs(scene, lp, ld, llo, cc, cr)
         line_pairs = _line_pairs_in_order(lp, ll)
         line_circle_pairs = [(lc[s : s + _BLOCK, 0], lc[s : s + _BLOCK, 1]) for s in range(0, lc.shape[0], _BLOCK)]

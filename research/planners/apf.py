@@ -48,7 +48,7 @@ def nearest_in_group(d: np.ndarray, groups: np.ndarray | None) -> np.ndarray | N
     (N,) are contiguous runs of ids; None or all-distinct means every disc is
     its own obstacle (returns None: no masking needed). Ties go to the first.
     """
-    if groups is None or groups.size == 0 or (groups[1:] != groups[:-1]).all():
+    if groups is None or groups.size == 0 or np.count_nonzero(groups[1:] == groups[:-1]) == 0:
         return None
     starts = np.flatnonzero(np.r_[True, np.diff(groups) != 0])
     run = np.repeat(np.arange(starts.size), np.diff(np.r_[starts, groups.size]))
@@ -171,8 +171,9 @@ def _iapf_at_robot(obs: Observation, gains: GainsConfig) -> tuple[float, float, 
     F_rep x, y) [field units]: the same floating-point operations in the
     same order (so the same bits), without the (P, N, 2) broadcasting and
     the small-array calls that dominate one control step."""
-    px, py = float(obs.position[0]), float(obs.position[1])
-    gx, gy = px - float(obs.goal[0]), py - float(obs.goal[1])
+    px, py = obs.position.tolist()
+    qx, qy = obs.goal.tolist()
+    gx, gy = px - qx, py - qy
     if gains.attraction == "eq14":
         n = math.sqrt(gx * gx + gy * gy)
         ax, ay = (-gains.xi * (gx / n), -gains.xi * (gy / n)) if n > 0.0 else (-gains.xi * 0.0, -gains.xi * 0.0)
@@ -185,9 +186,8 @@ def _iapf_at_robot(obs: Observation, gains: GainsConfig) -> tuple[float, float, 
     centers = obs.obstacle_centers
     if centers.shape[0] == 0:
         return ax, ay, 0.0, 0.0
-    diff = obs.position - centers
-    sq = diff * diff
-    dist = np.sqrt(sq[:, 0] + sq[:, 1])
+    dx, dy = px - centers[:, 0], py - centers[:, 1]
+    dist = np.sqrt(dx * dx + dy * dy)
     d = dist - obs.obstacle_radii - obs.radius
     mag = np.exp(d / -gains.repulsion_length)  # = exp(-d / length), negation being exact
     if gains.eta != 1.0:
@@ -198,9 +198,12 @@ def _iapf_at_robot(obs: Observation, gains: GainsConfig) -> tuple[float, float, 
     if mask is not None:
         mag = np.where(mask[0], mag, 0.0)
     # unit(diff): a zero offset divided by 1 is the zero fallback.
-    q = diff / np.where(dist > 0.0, dist, 1.0)[:, None]
-    q *= mag[:, None]
-    rx, ry = q.sum(axis=0).tolist()
+    safe = dist + (dist == 0.0)
+    ux, uy = dx / safe, dy / safe
+    ux *= mag
+    uy *= mag
+    # np.sum over the obstacle axis adds the rows in order: accumulate's last.
+    rx, ry = float(np.add.accumulate(ux)[-1]), float(np.add.accumulate(uy)[-1])
     return ax, ay, rx, ry
 
 
