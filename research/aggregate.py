@@ -22,7 +22,8 @@ Per (family, planner), over the complete runs:
 
 Outputs (default ``SWEEP_DIR/aggregate/``): ``table.csv`` (one row per group,
 machine-readable), ``table.md`` (the same, rounded, plus the incomplete
-runs), ``outcomes.png`` (outcome rates per planner, one panel per family) and
+runs), ``pivot.md`` (planners x families: success rate and median time
+ratio, with the collision rate where it is not 0), ``outcomes.png`` (outcome rates per planner, one panel per family) and
 ``ratios.png`` (distributions of path_length_ratio and time_ratio). The
 family of a run is its scenario name without the ``_<seed>`` suffix
 (``crowd_17`` -> ``crowd``); hand-made scenarios are their own family.
@@ -246,6 +247,28 @@ def to_markdown(rows: list[dict], sweep: Sweep) -> str:
     return "\n".join(lines) + "\n"
 
 
+def to_pivot(rows: list[dict]) -> str:
+    """The compact view: one row per planner, one column per family, each
+    cell "success rate · median time ratio" (the README's table)."""
+    families = sorted({r["family"] for r in rows})
+    planners = sorted({r["planner"] for r in rows})
+    by_key = {(r["family"], r["planner"]): r for r in rows}
+    lines = ["| planner | " + " | ".join(families) + " |", "|---|" + "---|" * len(families)]
+    for p in planners:
+        cells = []
+        for fam in families:
+            r = by_key.get((fam, p))
+            if r is None or not r["runs"]:
+                cells.append("–")
+                continue
+            cell = f"{_pct(r['reached_rate'])} · {_num(r['time_ratio_median'])}"
+            if r["collision_rate"] > 0:
+                cell += f" ({_pct(r['collision_rate'])} coll.)"
+            cells.append(cell)
+        lines.append(f"| {p} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def plot(rows: list[dict], sweep: Sweep, out: Path) -> list[Path]:
     """outcomes.png and ratios.png; the written paths."""
     from paper_figures.style import colour, label, plt, save
@@ -313,6 +336,7 @@ def aggregate(root: Path, out: Path | None = None, *, plots: bool = True) -> tup
     out.mkdir(parents=True, exist_ok=True)
     write_text_atomic(out / "table.csv", to_csv(rows))
     write_text_atomic(out / "table.md", to_markdown(rows, sweep))
+    write_text_atomic(out / "pivot.md", to_pivot(rows))
     if plots:
         plot(rows, sweep, out)
     return rows, sweep, out
@@ -333,7 +357,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     print(f"{len(sweep.runs)} complete and {len(sweep.incomplete)} incomplete run(s) under {args.root}\n")
     print(to_markdown(rows, sweep))
-    print(f"written: {out / 'table.csv'}, {out / 'table.md'}" + (", outcomes.png, ratios.png" if not args.no_plots else ""))
+    print("Success rate · median time ratio, per planner and family:\n")
+    print(to_pivot(rows))
+    print(f"written: {out / 'table.csv'}, {out / 'table.md'}, pivot.md" + (", outcomes.png, ratios.png" if not args.no_plots else ""))
     return 0
 
 

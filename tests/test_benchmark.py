@@ -162,6 +162,10 @@ def test_aggregation_writes_csv_markdown_and_plots_and_names_incomplete_runs(swe
     assert "`crowd/b/seed_1`: no metrics.json: the episode was interrupted" in md
     assert "`traps/a/seed_0`: unreadable metrics.json" in md
     assert "| crowd | a | 4 | 75% | 25% | 0% | 0% | 1.20 [1.10, 1.30] | 3.00 [2.50, 3.50] |" in md
+    pivot = (out / "pivot.md").read_text().splitlines()
+    assert pivot[0] == "| planner | crowd | traps |"
+    assert pivot[2] == "| a | 75% · 3.00 (25% coll.) | – |"
+    assert pivot[3] == "| b | 0% · – | 0% · – |"
     for name in ("outcomes.png", "ratios.png"):
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
