@@ -96,9 +96,10 @@ def run(cfg: RunConfig, out_dir: Path, config_yaml: str) -> dict:
 def summary_line(m: dict) -> str:
     t = f"{m['time_to_goal']:.2f} s" if m["time_to_goal"] is not None else f"(ran {m['sim_time']:.2f} s)"
     clear = "n/a" if m["min_clearance"] is None else f"{m['min_clearance']:.3f} m"
+    ratio = "" if m.get("path_length_ratio") is None else f" ({m['path_length_ratio']:.2f} x the shortest)"
     return (
         f"{m['planner']} on {m['scenario']} (seed {m['seed']}): {m['outcome']}, time {t}, "
-        f"path {m['path_length']:.2f} m, min clearance {clear}, mode switches {m['mode_switches']}"
+        f"path {m['path_length']:.2f} m{ratio}, min clearance {clear}, mode switches {m['mode_switches']}"
     )
 
 
