@@ -641,6 +641,8 @@ def _line_line(
 
     Returns points (M, 2), the two unit normals (M, 2) each, and the first
     ray's direction (M, 2)."""
+    if p1.shape[0] == 0:
+        return (np.zeros((0, 2)),) * 4
     den = _cross(d1, d2)
     ok = np.abs(den) > _PARALLEL
     den = np.where(ok, den, 1.0)
@@ -657,6 +659,8 @@ def _line_circle(
 ) -> tuple[np.ndarray, ...]:
     """Intersections of paired rays and circles; near-tangent pairs give the
     tangent point. Returns points, line normals, circle normals, line directions."""
+    if p.shape[0] == 0:
+        return (np.zeros((0, 2)),) * 4
     rel = p - centre
     beta = _dot(d, rel)
     cr = _cross(d, rel)
@@ -677,6 +681,8 @@ def _circle_circle(
     c1: np.ndarray, r1: np.ndarray, c2: np.ndarray, r2: np.ndarray, tol: float
 ) -> tuple[np.ndarray, ...]:
     """Intersections of paired circles. Returns points and the two normals."""
+    if c1.shape[0] == 0:
+        return (np.zeros((0, 2)),) * 3
     rel = c2 - c1
     d = _norm(rel)
     ok = (d > 0.0) & (d <= r1 + r2 + tol) & (d >= np.abs(r1 - r2) - tol)
@@ -699,6 +705,8 @@ def _nudged(
     sectors its two curves make (directions +-n1 +-n2); for a vertex on a
     wedge edge also two copies along that edge, so a wedge of half-angle 0 (a
     single ray) keeps candidates."""
+    if points.shape[0] == 0:
+        return points
     out = [points]
     for s1 in (1.0, -1.0):
         for s2 in (1.0, -1.0):
@@ -1164,6 +1172,8 @@ def _pairwise_candidates(scene: _Scene, alpha: float, floor: float, memo: dict) 
     if "pairs" not in memo or memo["pairs"][0] > floor:
         memo["pairs"] = (floor, *_pairwise_vertices(scene, floor))
     _, pts, n1, n2 = memo["pairs"]
+    if pts.shape[0] == 0:
+        return pts
     sel = (_norm(pts) > floor) & (_angle_to(pts, scene.ghat) <= alpha + 1e-6)
     return _nudged(pts[sel], n1[sel], n2[sel], scene.delta)
 
