@@ -568,7 +568,19 @@ def rav_samples(samples: np.ndarray, cones: Cones) -> np.ndarray:
     # (the test is conservative): far obstacles cost one vectorised pass.
     centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
     keep = _cone_meets_disc(cones, centre, float(_norm(pts - centre).max()), use_horizon=True)
-    return pts[~_any_hit(pts, _cone_data(cones, keep))]
+    cd = _cone_data(cones, keep)
+    # Cones in growing blocks, each tested only on the samples still free: in
+    # a crowd the first cones already hit most samples.
+    free = np.ones(pts.shape[0], dtype=bool)
+    start, block, n = 0, 32, cd.radius.shape[0]
+    while start < n:
+        idx = np.flatnonzero(free)
+        if idx.shape[0] == 0:
+            break
+        part = _ConeData(*(a[start : start + block] for a in cd[:-1]), cd.horizon)
+        free[idx] = ~_any_hit(pts[idx], part)
+        start, block = start + block, 2 * block
+    return pts[free]
 
 
 # --------------------------------------------------------------------------
