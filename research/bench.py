@@ -36,7 +36,7 @@ reason), ``skipped_cells`` (planner, mode, n, moving, reason: a reset too slow),
 repeats), ``targets`` (rows: name, kind, value, limit, comparison, met),
 ``logging`` (rows: planner, steps, unlogged_ms, logged_ms, ratio,
 log_us_per_step), ``sweep`` (jobs, command, runs: [workers, seconds, cpu_s,
-cores_used, load_before, episodes_per_s], speedup, overhead: null or the
+cores_used, load_before, mean_job_s, jobs_in_flight, episodes_per_s], speedup, overhead: null or the
 breakdown of ``sweep_overhead``), ``long_episode`` (steps, requested_steps,
 obstacles, planner, outcome, seconds, peak_rss_kib, peak_rss_children_kib,
 rrd_bytes), with ``--profile`` also ``profile``
@@ -435,7 +435,22 @@ def run_sweep(workers: int, seeds: int, sweep_dir: Path, extra: tuple[str, ...] 
     if proc.returncode != 0:
         raise RuntimeError(f"sweep with {workers} worker(s) failed:\n{err.read_text()[-2000:]}")
     cpu = usage.ru_utime + usage.ru_stime
-    return {"workers": workers, "seconds": seconds, "cpu_s": cpu, "cores_used": cpu / seconds, "load_before": load}
+    return {"workers": workers, "seconds": seconds, "cpu_s": cpu, "cores_used": cpu / seconds, "load_before": load,
+            **job_times(sweep_dir)}
+
+
+def job_times(sweep_dir: Path) -> dict:
+    """From the job directories of a finished sweep: the mean wall time of a
+    job [s] (Hydra writes .hydra/config.yaml as the job starts, the run
+    writes metrics.json as it ends) and the jobs in flight on average over
+    the span from the first start to the last end (2 = two at once throughout)."""
+    spans = [((d / ".hydra" / "config.yaml").stat().st_mtime, (d / "metrics.json").stat().st_mtime)
+             for d in sweep_dir.iterdir() if (d / "metrics.json").is_file() and (d / ".hydra" / "config.yaml").is_file()]
+    if not spans:
+        return {"mean_job_s": math.nan, "jobs_in_flight": math.nan}
+    busy = sum(end - start for start, end in spans)
+    span = max(end for _, end in spans) - min(start for start, _ in spans)
+    return {"mean_job_s": busy / len(spans), "jobs_in_flight": busy / span if span > 0 else 1.0}
 
 
 def process_seconds(code: str, repeats: int = 3) -> float:
@@ -477,7 +492,8 @@ def sweep_throughput(seeds: int, tmp: Path, diagnose: bool, log=print) -> dict:
     for workers in (1, 2):
         r = run_sweep(workers, seeds, tmp / f"sweep_{workers}")
         runs.append({**r, "episodes_per_s": jobs / r["seconds"]})
-        log(f"  sweep, {workers} worker(s): {r['seconds']:.1f} s, {r['cores_used']:.2f} cores busy")
+        log(f"  sweep, {workers} worker(s): {r['seconds']:.1f} s, {r['cores_used']:.2f} cores busy, "
+            f"{r['jobs_in_flight']:.2f} jobs in flight")
     speedup = runs[1]["episodes_per_s"] / runs[0]["episodes_per_s"]
     result = {"jobs": jobs, "command": " ".join(sweep_command(2, seeds, Path("DIR"))[1:]), "runs": runs,
               "speedup": speedup, "overhead": None}
@@ -710,11 +726,14 @@ def render(result: dict) -> str:
 
     s = result["sweep"]
     lines += [f"## Sweep throughput: {s['jobs']} jobs", "", f"`python {s['command']}`", "",
-              "| workers | wall [s] | episodes / s | CPU [s] | cores busy | load average before |",
-              "|---|---|---|---|---|---|"]
+              "| workers | wall [s] | episodes / s | CPU [s] | cores busy | load average before | job [s] | "
+              "jobs in flight |", "|---|---|---|---|---|---|---|---|"]
     for r in s["runs"]:
         lines.append(f"| {r['workers']} | {r['seconds']:.1f} | {r['episodes_per_s']:.2f} | {r['cpu_s']:.1f} | "
-                     f"{r['cores_used']:.2f} | {r['load_before']:.2f} |")
+                     f"{r['cores_used']:.2f} | {r['load_before']:.2f} | {r['mean_job_s']:.3f} | "
+                     f"{r['jobs_in_flight']:.2f} |")
+    lines += ["", "cores busy: CPU time of the sweep's processes over its wall time; job: a job's own wall "
+              "time (from its files); jobs in flight: how many ran at once on average."]
     lines += ["", f"speed-up 2 vs 1 workers: {s['speedup']:.2f}", ""]
     if s["overhead"]:
         o = s["overhead"]

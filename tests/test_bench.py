@@ -98,7 +98,9 @@ def test_logging_sweep_and_long_episode(report):
     sweep = report["sweep"]
     assert [r["workers"] for r in sweep["runs"]] == [1, 2]
     assert positive(sweep["jobs"]) and positive(sweep["speedup"])
-    assert all(positive(r["seconds"]) and positive(r["episodes_per_s"]) for r in sweep["runs"])
+    for r in sweep["runs"]:
+        assert all(positive(r[k]) for k in ("seconds", "episodes_per_s", "cpu_s", "cores_used", "mean_job_s",
+                                            "jobs_in_flight"))
     long = report["long_episode"]
     assert set(long) == LONG_KEYS
     assert long["steps"] == long["requested_steps"] == 50 and long["outcome"] == "timeout"
