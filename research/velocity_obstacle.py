@@ -405,7 +405,16 @@ def _collision_time_kernel(
     a = wx * wx + wy * wy
     b = x0x * wx + x0y * wy
     cr = x0x * wy - x0y * wx
-    disc = a * (radius * radius) - cr * cr
+    return entry_times(a, b, cr, gap, radius)
+
+
+def entry_times(a, b, cross, gap, radius) -> np.ndarray:
+    """Earliest t >= 0 with |x0 + t w| < R from a = |w|^2, b = x0 . w,
+    cross = x0 x w and gap = |x0|^2 - R^2 (broadcast) [s]: the entry root of
+    ``_collision_time_kernel`` in its non-cancelling forms; 0 when already
+    inside and moving deeper, inf when never (grazing does not count). Shared
+    with research.planners.dwa's rollouts."""
+    disc = a * (radius * radius) - cross * cross
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         entry = gap / (np.sqrt(np.maximum(disc, 0.0)) - b)
     entry = np.where(disc > 0.0, entry, np.inf)

@@ -70,18 +70,6 @@ def _relative(samples: np.ndarray, rel_start: np.ndarray, velocities: np.ndarray
     return wx, wy, wx * wx + wy * wy, x0x * wx + x0y * wy, x0x * wy - x0y * wx
 
 
-def _entry_times(a, b, cross, gap, combined) -> np.ndarray:
-    """Earliest t >= 0 with |x0 + t w| < R from the products of ``_relative``
-    and gap = |x0|^2 - R^2: roots of a t^2 + 2 b t + gap = 0, the discriminant
-    written a R^2 - (x0 x w)^2 and the entry root gap / (sqrt(disc) - b), which
-    neither cancel (the forms of ``research.velocity_obstacle``)."""
-    disc = a * (combined * combined) - cross * cross
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        entry = gap / (np.sqrt(np.maximum(disc, 0.0)) - b)
-    entry = np.where(disc > 0.0, entry, np.inf)
-    return np.where(b < 0.0, np.where(gap <= 0.0, 0.0, entry), np.inf)
-
-
 def contact_times(
     samples: np.ndarray, rel_start: np.ndarray, velocities: np.ndarray, combined: np.ndarray
 ) -> np.ndarray:
@@ -95,7 +83,7 @@ def contact_times(
     """
     _, _, a, b, cross = _relative(samples, rel_start, velocities)
     gap = rel_start[:, 0] ** 2 + rel_start[:, 1] ** 2 - combined * combined
-    return _entry_times(a, b, cross, gap, combined)
+    return vo.entry_times(a, b, cross, gap, combined)
 
 
 def rollouts(
@@ -113,7 +101,7 @@ def rollouts(
         return np.full((k, 0), np.inf), np.full(k, np.inf)
     wx, wy, a, b, cross = _relative(samples, rel_start, velocities)
     gap = rel_start[:, 0] ** 2 + rel_start[:, 1] ** 2 - combined * combined
-    contact = _entry_times(a, b, cross, gap, combined)
+    contact = vo.entry_times(a, b, cross, gap, combined)
     s = np.clip(-b / np.where(a > 0.0, a, np.inf), 0.0, duration[:, None])  # closest approach
     cx = rel_start[None, :, 0] + s * wx
     cy = rel_start[None, :, 1] + s * wy
