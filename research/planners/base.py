@@ -7,8 +7,11 @@ and out explicitly, one control step being a call
 
 The diagnostics (forces, cones, temperature, mode) are returned, never logged
 by the planner: the simulation loop hands them to a logging sink if it has one.
-The only mutable object a planner may hold in its state is the run's seeded
-``np.random.Generator`` (stochastic planners draw from it and nothing else).
+The only mutable objects a planner may hold in its state are the run's seeded
+``np.random.Generator`` (stochastic planners draw from it and nothing else)
+and a workspace every input of which is overwritten from the observation at
+each step (``orca`` keeps its RVO2 simulator so; see research/planners/orca.py),
+so that a step is still a function of the observation and the state.
 """
 
 from __future__ import annotations
