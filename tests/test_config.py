@@ -20,7 +20,18 @@ EXPERIMENTS = sorted(p.stem for p in (CONF / "experiment").glob("*.yaml"))
 
 def test_every_registered_planner_has_planner_and_gains_files():
     assert set(PLANNERS) == set(REGISTRY)
-    assert set(p.stem for p in (CONF / "gains").glob("*.yaml")) == set(REGISTRY)
+    # one gains file per planner, plus named variants (iapf_mvvo_tuned)
+    assert set(REGISTRY) <= set(p.stem for p in (CONF / "gains").glob("*.yaml"))
+
+
+def test_the_tuned_gains_file_overrides_the_iapf_gains():
+    _, default = compose_run(["planner=iapf_mvvo"])
+    _, tuned = compose_run(["planner=iapf_mvvo", "gains=iapf_mvvo_tuned"])
+    assert (default.gains.eta, default.gains.repulsion_length, default.gains.velocity_gain) == (1.0, 1.0, 1.0)
+    assert tuned.gains.eta == pytest.approx(0.50009, abs=1e-5)
+    assert tuned.gains.repulsion_length == pytest.approx(0.37009, abs=1e-5)
+    assert tuned.gains.velocity_gain == pytest.approx(2.9675, abs=1e-4)
+    assert tuned.gains.xi == default.gains.xi and tuned.gains.attraction == "eq14"
 
 
 @pytest.mark.parametrize("scenario", SCENARIOS)
