@@ -315,10 +315,15 @@ def plot(rows: list[dict], sweep: Sweep, out: Path) -> list[Path]:
                 patch.set_facecolor(c)
                 patch.set_alpha(0.6)
             ax.axhline(1.0, color="black", lw=0.8, ls="--")
+            if row_i == 0:  # how many episodes each box summarises
+                for x, vals in enumerate(data, start=1):
+                    n = 0 if math.isnan(vals[0]) else len(vals)
+                    ax.annotate(f"n={n}", (x, 1.0), xycoords=("data", "axes fraction"), ha="center",
+                                va="bottom", fontsize=6, color="#444444", xytext=(0, 2), textcoords="offset points")
             ax.set_xticks(np.arange(1, len(planners) + 1), ticks if row_i == 1 else [""] * len(planners),
                           rotation=60, ha="right")
             if row_i == 0:
-                ax.set_title(fam)
+                ax.set_title(fam, pad=12)  # room for the n= labels
             if col == 0:
                 ax.set_ylabel(name)
     fig.suptitle("Distance from the physical limit (runs that reached the goal; dashed: the bound)")
