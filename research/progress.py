@@ -117,7 +117,9 @@ class SweepProgress(Callback):
             "output_dir": os.path.relpath(str(config.hydra.runtime.output_dir), sweep_dir),
         }
         if status != "ok":
-            marker["error"] = f"{type(job_return._return_value).__name__}: {job_return._return_value}"
+            # the exception itself: the public return_value re-raises it
+            error = job_return._return_value
+            marker["error"] = f"{type(error).__name__}: {error}"
         _write_atomic(root / f"job_{num}.json", marker)
         log.info(progress_line(*read_progress(sweep_dir)))
 

@@ -60,6 +60,9 @@ def run(cfg: RunConfig, out_dir: Path, config_yaml: str) -> dict:
     out_dir.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(cfg.seed)
     bound = path_bound(scenario)
+    if bound.length is None:
+        log.warning("%s: no physical-limit bound (%s); path_length_ratio and time_ratio will be null",
+                    scenario.name, bound.reason)
 
     recorder = None
     if cfg.log.enabled:
