@@ -63,6 +63,11 @@ import numpy as np
 # The brief's tie rule for MV: speeds closer than this are equal and the
 # smaller angle to the goal wins.
 SPEED_TIE_TOLERANCE = 1e-9  # [m/s]
+# Angles to the goal closer than this are equal too; the velocity more to the
+# left of the goal direction (larger ghat x v) then wins. Without it a scene
+# symmetric about the goal line (a disc centred on it) is decided by the last
+# ulp of arctan2, which differs between maths libraries (research.vo_compiled).
+ANGLE_TIE_TOLERANCE = 1e-9  # [rad]
 # Exact vertices lie on set boundaries where rounding decides membership; MV
 # and TG test copies moved this far (times the velocity scale) into each
 # neighbouring sector. About 1e6 ulps: beyond rounding, below any speed that
@@ -939,7 +944,9 @@ def _build_scene(ghat: np.ndarray, rv: _RV, cones: Cones) -> _Scene:
 def _select_fastest(points: np.ndarray, scene: _Scene, alpha: float) -> np.ndarray | None:
     """The candidate of largest |v| in RV, in the wedge and outside the union;
     speeds within SPEED_TIE_TOLERANCE are ties, won by the smaller angle to the
-    goal. Candidates are tested in order of speed, in growing blocks, so a
+    goal (angles within ANGLE_TIE_TOLERANCE tie, won by the larger ghat x v:
+    the velocity to the left of the goal direction; then the earlier in speed
+    order). Candidates are tested in order of speed, in growing blocks, so a
     free optimum costs one small block of membership tests."""
     if points.shape[0] == 0:
         return None
@@ -964,12 +971,16 @@ def _select_fastest(points: np.ndarray, scene: _Scene, alpha: float) -> np.ndarr
             band = band[np.argsort(ang[band], kind="stable")]
             # The first free candidate bounds the angle search: only smaller
             # angles can beat it.
-            band = band[ang[band] <= ang[first]]
+            band = band[ang[band] <= ang[first] + ANGLE_TIE_TOLERANCE]
             for i in range(0, band.shape[0], 256):  # blocks in angle order; stops at the first free one
                 idx = band[i : i + 256]
                 free = _free(points[idx], scene)
                 if free.any():
-                    return points[idx[int(np.argmax(free))]]
+                    # The angle ties of the first free one, left of the goal direction first.
+                    lead = idx[int(np.argmax(free))]
+                    tied = band[ang[band] <= ang[lead] + ANGLE_TIE_TOLERANCE]
+                    tied = tied[_free(points[tied], scene)]
+                    return points[tied[int(np.argmax(_cross(scene.ghat, points[tied])))]]
             return points[first]
         start, block = stop, min(2 * block, 8192)
     return None

@@ -1,0 +1,1129 @@
+"""The MV decision (section 2.3.2, Eq. 1-4) compiled with numba.
+
+``research.velocity_obstacle`` is the reference: vectorised numpy, readable,
+and the implementation every exact-geometry test checks. A planner step there
+costs about 1000 small numpy calls (about 1 ms whatever N is, see
+docs/performance.md), which no vectorisation removes. This module computes
+the same decision in scalar loops compiled by numba, so one MV step is one
+call: the cones from the raw obstacle arrays (Eq. 1-2), RV (Eq. 4), the
+exact candidates (vertices of RV, the wedge and the cone boundaries, the arc
+extremes), the fastest candidate outside the union (Eq. 3) by the same
+membership kernel, the widening of an empty wedge, and the
+max-time-to-collision fallback. tests/test_vo_compiled.py checks that it
+returns the reference's choice (same fallback, same velocity to rounding) on
+seeded scenes, and that each chosen velocity passes the reference's exact
+membership test.
+
+What differs from the reference is only what cannot change the answer:
+
+* no arc prefilter, covering-cone or quadtree pass over the candidates; the
+  membership test stops at the first cone that holds a point, and moves that
+  cone to the front of the order (a hit anywhere rejects the point, so the
+  order of the cones changes the cost only);
+* each cone edge is first cut to its free pieces: the parts of its range in
+  RV that no other convex VO_j holds deeper than a margin (1e-9 of the
+  velocity scale plus the nudges; the depth inside a cone is the smaller of
+  two affine functions along a line, so each VO_j removes one interval).
+  Vertices and edge points off those pieces are not formed: they, and their
+  nudged copies, are inside some open VO_j, so never chosen. In a crowd this
+  removes nearly every cone-cone pair;
+* the candidate of largest speed is found in one pass instead of a sort (a
+  candidate slower than the fastest free one so far by more than the tie
+  tolerance is not tested);
+* the max-time-to-collision fallback takes candidates in decreasing order of
+  an upper bound and stops a candidate's minimum over the cones once it is
+  below the tie band of the best one.
+
+Trigonometric functions come from LLVM's libm instead of numpy's, so
+velocities agree to a few ulps, not bit for bit.
+
+numba is imported by this module only; ``research.planners`` imports it when
+a VO planner runs with ``vo.backend`` "numba" (or "auto" with numba
+installed). The first call in a fresh checkout compiles (about 10-20 s, see
+the bench); the result is cached on disk next to this file (numba
+``cache=True``) and later processes load it in well under a second.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# The reference's constants (research.velocity_obstacle), repeated here
+# because numba freezes module globals at compile time.
+SPEED_TIE_TOLERANCE = 1e-9  # [m/s]
+ANGLE_TIE_TOLERANCE = 1e-9  # [rad]
+_NUDGE = 1e-10  # [-] times the velocity scale
+_WEDGE_TOLERANCE = 1e-12  # [rad]
+_RV_TOLERANCE = 1e-12  # [-] times the velocity scale
+_PARALLEL = 1e-12  # [-]
+# Free pieces kept per cone edge by _free_intervals (beyond: kept whole).
+_MAX_PIECES = 8
+FALLBACKS = ("none", "widened", "max_ttc", "stop")
+_NONE, _WIDENED, _MAX_TTC, _STOP = 0, 1, 2, 3
+_PI = math.pi
+_TWO_PI = 2.0 * math.pi
+
+# --------------------------------------------------------------------------
+# RV (Eq. 4), as a small float array: vmax, vcx, vcy, reach, tol, scale
+# --------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def _make_rv(vcx, vcy, vmax, reach):
+    scale = max(vmax, math.hypot(vcx, vcy), reach)
+    if not scale > 0.0:
+        scale = 1e-12
+    return np.array([vmax, vcx, vcy, reach, _RV_TOLERANCE * scale, scale])
+
+
+@njit(cache=True)
+def _in_rv(x, y, rv, slack):
+    tol = rv[4] + slack
+    dx, dy = x - rv[1], y - rv[2]
+    return math.sqrt(x * x + y * y) <= rv[0] + tol and math.sqrt(dx * dx + dy * dy) <= rv[3] + tol
+
+
+@njit(cache=True)
+def _stop_velocity(rv):
+    speed = math.hypot(rv[1], rv[2])
+    if speed <= rv[3]:
+        return 0.0, 0.0
+    f = (speed - rv[3]) / speed
+    return rv[1] * f, rv[2] * f
+
+
+@njit(cache=True)
+def _angle_to(x, y, gx, gy):
+    return math.atan2(abs(gx * y - gy * x), (x * gx + y * gy) + 0.0)
+
+
+@njit(cache=True)
+def _unit(x, y, fx, fy):
+    n = math.sqrt(x * x + y * y)
+    if n > 0.0:
+        return x / n, y / n
+    return fx, fy
+
+
+# --------------------------------------------------------------------------
+# Buffers: (capacity, columns) float arrays and a fill count. Hot helpers
+# write one row into room the caller has made and return the new count, so
+# that no array is returned (or reference-counted) per vertex.
+# --------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def _room(buf, n, extra):
+    """``buf``, or a copy with room for ``extra`` more rows after row n."""
+    if n + extra <= buf.shape[0]:
+        return buf
+    new = np.empty((max(2 * buf.shape[0], n + extra), buf.shape[1]))
+    new[:n] = buf[:n]
+    return new
+
+
+@njit(cache=True)
+def _put_vertex(vb, nv, x, y, n1x, n1y, n2x, n2y, ax, ay):
+    vb[nv, 0], vb[nv, 1], vb[nv, 2], vb[nv, 3] = x, y, n1x, n1y
+    vb[nv, 4], vb[nv, 5], vb[nv, 6], vb[nv, 7] = n2x, n2y, ax, ay
+    return nv + 1
+
+
+@njit(cache=True)
+def _put_nudged(cb, nc, vb, nv, delta, along):
+    """The reference's ``_nudged``, in its order: the vertices, then each of
+    the four sector copies of all of them, then (``along``) the two copies
+    along the first curve. ``cb`` has room for nv * (7 if along else 5)."""
+    for i in range(nv):
+        cb[nc, 0], cb[nc, 1] = vb[i, 0], vb[i, 1]
+        nc += 1
+    for s1 in (1.0, -1.0):
+        for s2 in (1.0, -1.0):
+            for i in range(nv):
+                ux, uy = _unit(s1 * vb[i, 2] + s2 * vb[i, 4], s1 * vb[i, 3] + s2 * vb[i, 5], 0.0, 0.0)
+                cb[nc, 0], cb[nc, 1] = vb[i, 0] + delta * ux, vb[i, 1] + delta * uy
+                nc += 1
+    if along:
+        for i in range(nv):
+            cb[nc, 0], cb[nc, 1] = vb[i, 0] + delta * vb[i, 6], vb[i, 1] + delta * vb[i, 7]
+            nc += 1
+        for i in range(nv):
+            cb[nc, 0], cb[nc, 1] = vb[i, 0] - delta * vb[i, 6], vb[i, 1] - delta * vb[i, 7]
+            nc += 1
+    return nc
+
+
+@njit(cache=True)
+def _nudged(vb, nv, delta, along):
+    cb = np.empty((nv * (7 if along else 5), 2))
+    _put_nudged(cb, 0, vb, nv, delta, along)
+    return cb
+
+
+# --------------------------------------------------------------------------
+# Eq. 1-3: cones and the exact membership kernel
+# --------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def _cones(px, py, robot_radius, centers, radii, velocities, margin):
+    """(N, 12) per obstacle: 0-1 apex u_i, 2-3 axis, 4 half-angle, 5 |c_i - p|,
+    6 R_i, 7-8 c_i - p, 9-10 x0 = p - c_i, 11 gap = |x0|^2 - R_i^2 (Eq. 1-2)."""
+    n = centers.shape[0]
+    out = np.empty((n, 12))
+    for i in range(n):
+        inflated = radii[i] + robot_radius + margin
+        rx, ry = centers[i, 0] - px, centers[i, 1] - py
+        d = math.hypot(rx, ry)
+        if d > 0.0:
+            ax, ay, ratio = rx / d, ry / d, inflated / d
+        else:
+            ax, ay, ratio = 1.0, 0.0, inflated
+        ratio = min(max(ratio, 0.0), 1.0)
+        out[i, 0], out[i, 1] = velocities[i, 0], velocities[i, 1]
+        out[i, 2], out[i, 3] = ax, ay
+        out[i, 4] = math.asin(ratio) if d > inflated else _PI / 2
+        out[i, 5], out[i, 6], out[i, 7], out[i, 8] = d, inflated, rx, ry
+        out[i, 9], out[i, 10] = -rx, -ry
+        out[i, 11] = (d - inflated) * (d + inflated)
+    return out
+
+
+@njit(cache=True)
+def _entry_time(wx, wy, x0x, x0y, radius, gap):
+    """Earliest t >= 0 with |x0 + t w| < R: the reference's ``entry_times``."""
+    b = x0x * wx + x0y * wy
+    if not b < 0.0:
+        return math.inf
+    if gap <= 0.0:
+        return 0.0
+    cr = x0x * wy - x0y * wx
+    disc = (wx * wx + wy * wy) * (radius * radius) - cr * cr
+    if not disc > 0.0:
+        return math.inf
+    return gap / (math.sqrt(disc) - b)
+
+
+@njit(cache=True)
+def _hit(wx, wy, x0x, x0y, radius, gap, horizon):
+    """w relative velocity in VO_i: the reference's ``_hit_kernel``."""
+    if math.isinf(horizon):
+        b = x0x * wx + x0y * wy
+        if not b < 0.0:
+            return False
+        cr = x0x * wy - x0y * wx
+        disc = (wx * wx + wy * wy) * (radius * radius) - cr * cr
+        return gap <= 0.0 or disc > 0.0
+    return _entry_time(wx, wy, x0x, x0y, radius, gap) < horizon
+
+
+@njit(cache=True)
+def _is_free(x, y, cd, order, horizon):
+    """(x, y) outside every VO_i of ``cd`` (rows as ``_cones``). ``order`` is
+    the order the cones are tried in; a cone that holds the point moves to
+    the front."""
+    for k in range(order.shape[0]):
+        i = order[k]
+        if _hit(x - cd[i, 0], y - cd[i, 1], cd[i, 9], cd[i, 10], cd[i, 6], cd[i, 11], horizon):
+            if k > 0:
+                order[k], order[0] = order[0], i
+            return False
+    return True
+
+
+@njit(cache=True)
+def _cone_meets_disc(c, cx, cy, radius, horizon, use_horizon):
+    """The reference's ``_cone_meets_disc`` for one cone row ``c``."""
+    zx, zy = cx - c[0], cy - c[1]
+    zn = math.sqrt(zx * zx + zy * zy)
+    cos_phi = (zx * c[2] + zy * c[3]) / (zn if zn > 0.0 else 1.0)
+    gap = math.acos(min(max(cos_phi, -1.0), 1.0)) - c[4]
+    if gap <= 0.0:
+        dist = 0.0
+    elif gap >= _PI / 2:
+        dist = zn
+    else:
+        dist = zn * math.sin(min(gap, _PI / 2))
+    slack = 1e-9 * (radius + zn) + 1e-12
+    meets = dist <= radius + slack and c[6] > 0.0 and c[5] > 0.0
+    if meets and use_horizon and math.isfinite(horizon):
+        near = (c[5] - c[6]) / horizon
+        truncated = not (c[5] <= c[6])
+        if truncated and zn + radius + slack < near:
+            meets = False
+    return meets
+
+
+@njit(cache=True)
+def _disc_inside_some_cone(cones, cx, cy, radius, margin, horizon):
+    """The reference's ``_disc_inside_some_cone``: one VO_i holds the whole disc."""
+    for i in range(cones.shape[0]):
+        c = cones[i]
+        d, rad = c[5], c[6]
+        inside = d <= rad
+        truncated = math.isfinite(horizon) and not inside
+        wx, wy = cx - c[0], cy - c[1]
+        b = c[9] * wx + c[10] * wy
+        if not (d * d > 0.0 and rad > 0.0 and not truncated and b < 0.0):
+            continue
+        if inside:
+            depth = -b / (d if d > 0.0 else 1.0)
+        else:
+            cr = abs(c[9] * wy - c[10] * wx)
+            gap = max((d - rad) * (d + rad), 0.0)
+            d2 = d * d
+            depth = (rad * -b - math.sqrt(gap) * cr) / (d2 if d2 > 0.0 else 1.0)
+        if depth >= radius + margin:
+            return True
+    return False
+
+
+@njit(cache=True)
+def _cover_depth(c, x, y):
+    """The reference's ``_cover_depth``: how deep (x, y) lies in cone row ``c``
+    (> 0 inside, the distance to its boundary)."""
+    wx, wy = x - c[0], y - c[1]
+    b = c[9] * wx + c[10] * wy
+    cr = abs(c[9] * wy - c[10] * wx)
+    d2 = c[9] * c[9] + c[10] * c[10]
+    if c[11] <= 0.0:
+        return -b / math.sqrt(d2)
+    return (c[6] * -b - math.sqrt(max(c[11], 0.0)) * cr) / d2
+
+
+# --------------------------------------------------------------------------
+# Boundary curves and their intersections
+# --------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def _curves(cd, horizon):
+    """Lines (L, 5): point, unit direction, lo (the ray is lambda >= lo), two
+    per cone (+half-angle edge first). Circles (C, 3): centre, radius, the
+    truncation circles. The reference's ``_boundary_curves``."""
+    m = cd.shape[0]
+    lines = np.empty((2 * m, 5))
+    finite = math.isfinite(horizon)
+    h = horizon if finite else 1.0
+    n_circles = 0
+    for i in range(m):
+        if finite and not (cd[i, 5] <= cd[i, 6]):
+            n_circles += 1
+    circles = np.empty((n_circles, 3))
+    k = 0
+    for i in range(m):
+        ax, ay, half, d, rad = cd[i, 2], cd[i, 3], cd[i, 4], cd[i, 5], cd[i, 6]
+        truncated = finite and not (d <= rad)
+        offset = math.sqrt(max((d - rad) * (d + rad), 0.0)) / h if truncated else 0.0
+        for e in range(2):
+            angle = half if e == 0 else -half
+            co, si = math.cos(angle), math.sin(angle)
+            row = lines[2 * i + e]
+            row[0], row[1] = cd[i, 0], cd[i, 1]
+            row[2], row[3] = co * ax - si * ay, si * ax + co * ay
+            row[4] = offset
+        if truncated:
+            circles[k, 0] = cd[i, 0] + cd[i, 7] / h
+            circles[k, 1] = cd[i, 1] + cd[i, 8] / h
+            circles[k, 2] = rad / h
+            k += 1
+    return lines, circles
+
+
+@njit(cache=True)
+def _line_line(vb, nv, p1x, p1y, d1x, d1y, lo1, p2x, p2y, d2x, d2y, lo2, rv, tol, along, floor):
+    """Crossing of the rays p + lambda d, lambda >= lo, written to row nv of
+    ``vb`` when in RV (slack ``tol``) and faster than ``floor``. Returns the
+    new count; ``vb`` must have room for one row."""
+    den = d1x * d2y - d1y * d2x
+    if not abs(den) > _PARALLEL:
+        return nv
+    relx, rely = p2x - p1x, p2y - p1y
+    lam = (relx * d2y - rely * d2x) / den
+    mu = (relx * d1y - rely * d1x) / den
+    if not (lam >= lo1 - tol and mu >= lo2 - tol):
+        return nv
+    x, y = p1x + lam * d1x, p1y + lam * d1y
+    if _in_rv(x, y, rv, tol) and math.sqrt(x * x + y * y) > floor:
+        return _put_vertex(vb, nv, x, y, -d1y, d1x, -d2y, d2x, d1x if along else 0.0, d1y if along else 0.0)
+    return nv
+
+
+@njit(cache=True)
+def _line_circle(vb, nv, px, py, dx, dy, lo, cx, cy, radius, sign, rv, tol, floor):
+    """One of the two crossings (``sign``) of a ray and a circle; a
+    near-tangent pair gives the tangent point. The along column holds the ray
+    direction. As ``_line_line``."""
+    relx, rely = px - cx, py - cy
+    beta = dx * relx + dy * rely
+    cr = dx * rely - dy * relx
+    if not abs(cr) <= radius + tol:
+        return nv
+    root = math.sqrt(max(radius * radius - cr * cr, 0.0))
+    lam = (root if sign > 0.0 else -root) - beta
+    if not lam >= lo - tol:
+        return nv
+    x, y = px + lam * dx, py + lam * dy
+    if _in_rv(x, y, rv, tol) and math.sqrt(x * x + y * y) > floor:
+        nx, ny = _unit(x - cx, y - cy, -dy, dx)
+        return _put_vertex(vb, nv, x, y, -dy, dx, nx, ny, dx, dy)
+    return nv
+
+
+@njit(cache=True)
+def _circle_circle(vb, nv, c1x, c1y, r1, c2x, c2y, r2, sign, rv, tol, floor, in_rv_only):
+    """One of the two crossings (``sign``: + the left of c1 -> c2) of two
+    circles; kept when in RV (slack ``tol``) and faster than ``floor``, or
+    always (``in_rv_only`` False). As ``_line_line``."""
+    relx, rely = c2x - c1x, c2y - c1y
+    d = math.sqrt(relx * relx + rely * rely)
+    if not (d > 0.0 and d <= r1 + r2 + tol and d >= abs(r1 - r2) - tol):
+        return nv
+    ex, ey = relx / d, rely / d
+    along = (r1 * r1 - r2 * r2 + d * d) / (2.0 * d)
+    across = math.sqrt(max(r1 * r1 - along * along, 0.0))
+    fx, fy = c1x + along * ex, c1y + along * ey
+    sx, sy = across * -ey, across * ex
+    x, y = (fx + sx, fy + sy) if sign > 0.0 else (fx - sx, fy - sy)
+    if not in_rv_only or (_in_rv(x, y, rv, tol) and math.sqrt(x * x + y * y) > floor):
+        n1x, n1y = _unit(x - c1x, y - c1y, ex, ey)
+        n2x, n2y = _unit(x - c2x, y - c2y, -ex, -ey)
+        return _put_vertex(vb, nv, x, y, n1x, n1y, n2x, n2y, 0.0, 0.0)
+    return nv
+
+
+@njit(cache=True)
+def _arc_extremes(cb, nc, circles, gx, gy, delta):
+    """The farthest point from the origin of each circle (centre, radius
+    rows), then the copies moved in and out along its normal."""
+    m = circles.shape[0]
+    cb = _room(cb, nc, 3 * m)
+    for part in range(3):
+        for i in range(m):
+            ox, oy = _unit(circles[i, 0], circles[i, 1], gx, gy)
+            x, y = circles[i, 0] + circles[i, 2] * ox, circles[i, 1] + circles[i, 2] * oy
+            if part == 1:
+                x, y = x - delta * ox, y - delta * oy
+            elif part == 2:
+                x, y = x + delta * ox, y + delta * oy
+            cb[nc, 0], cb[nc, 1] = x, y
+            nc += 1
+    return cb, nc
+
+
+@njit(cache=True)
+def _line_ranges(lines, rv, slack):
+    """The reference's ``_line_ranges_in_rv``: (L, 4) meets, the largest |v| of
+    the ray within RV, and the lambda range [lo, hi] of that part."""
+    out = np.empty((lines.shape[0], 4))
+    for i in range(lines.shape[0]):
+        px, py, dx, dy = lines[i, 0], lines[i, 1], lines[i, 2], lines[i, 3]
+        lo, hi = lines[i, 4], math.inf
+        for k in range(2):
+            cx, cy, radius = (0.0, 0.0, rv[0]) if k == 0 else (rv[1], rv[2], rv[3])
+            relx, rely = px - cx, py - cy
+            beta = dx * relx + dy * rely
+            cr = dx * rely - dy * relx
+            disc = (radius + slack) * (radius + slack) - cr * cr
+            root = math.sqrt(max(disc, 0.0))
+            if disc >= 0.0:
+                lo, hi = max(lo, -beta - root), min(hi, root - beta)
+            else:
+                lo, hi = math.inf, -math.inf
+        meets = lo <= hi
+        lf, hf = (lo, hi) if meets else (0.0, 0.0)
+        ax, ay, bx, by = px + lf * dx, py + lf * dy, px + hf * dx, py + hf * dy
+        ub = max(math.sqrt(ax * ax + ay * ay), math.sqrt(bx * bx + by * by))
+        out[i, 0] = 1.0 if meets else 0.0
+        out[i, 1] = ub if meets else -math.inf
+        out[i, 2], out[i, 3] = lf, hf
+    return out
+
+
+@njit(cache=True)
+def _circle_ranges(circles, rv, slack):
+    """The reference's ``_circles_in_rv``: (C, 2) meets, an upper bound of |v|."""
+    out = np.empty((circles.shape[0], 2))
+    for i in range(circles.shape[0]):
+        mx, my, rho = circles[i, 0], circles[i, 1], circles[i, 2]
+        meets = True
+        for k in range(2):
+            cx, cy, radius = (0.0, 0.0, rv[0]) if k == 0 else (rv[1], rv[2], rv[3])
+            dx, dy = mx - cx, my - cy
+            dist = math.sqrt(dx * dx + dy * dy)
+            meets = meets and dist <= rho + radius + slack and dist >= rho - radius - slack
+        ub = min(math.sqrt(mx * mx + my * my) + rho, rv[0] + rv[4])
+        out[i, 0] = 1.0 if meets else 0.0
+        out[i, 1] = ub if meets else -math.inf
+    return out
+
+
+# --------------------------------------------------------------------------
+# The scene: candidates independent of the wedge (reference: _build_scene)
+# --------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def _rv_circles(rv):
+    base = np.empty((2, 3))
+    base[0, 0], base[0, 1], base[0, 2] = 0.0, 0.0, rv[0]
+    base[1, 0], base[1, 1], base[1, 2] = rv[1], rv[2], rv[3]
+    return base
+
+
+@njit(cache=True)
+def _lens_candidates(rv, gx, gy, delta, tol):
+    """RV's two corners (nudged, whatever their RV membership, as the
+    reference), the extremes of its arcs, 0, v_current and the stop velocity."""
+    vb, nv = np.empty((2, 8)), 0
+    for sign in (1.0, -1.0):
+        nv = _circle_circle(vb, nv, 0.0, 0.0, rv[0], rv[1], rv[2], rv[3], sign, rv, tol, -math.inf, False)
+    cb = np.empty((5 * nv + 9, 2))
+    nc = _put_nudged(cb, 0, vb, nv, delta, False)
+    cb, nc = _arc_extremes(cb, nc, _rv_circles(rv), gx, gy, delta)
+    sx, sy = _stop_velocity(rv)
+    for x, y in ((0.0, 0.0), (rv[1], rv[2]), (sx, sy)):
+        cb[nc, 0], cb[nc, 1] = x, y
+        nc += 1
+    return cb[:nc].copy()
+
+
+@njit(cache=True)
+def _fixed_candidates(cd, lines, circles, rv, gx, gy, delta, tol, lens, pieces, count):
+    """The candidates that do not depend on the wedge (the reference's
+    ``_build_scene``): the lens's, each cone edge with each RV circle, the
+    apexes of moving cones and a copy behind each, each truncation circle
+    with each RV circle, and the truncation circles' extremes. Points of a
+    cone edge off its free pieces are left out (they are not free)."""
+    nl, ncir, m = lines.shape[0], circles.shape[0], cd.shape[0]
+    base = _rv_circles(rv)
+    cb = np.empty((lens.shape[0] + 20 * nl + 2 * m + 23 * ncir, 2))
+    nc = lens.shape[0]
+    cb[:nc] = lens
+    vb = np.empty((4 * max(nl, ncir), 8))
+    if nl:
+        nv = 0
+        for sign in (1.0, -1.0):
+            for i in range(nl):
+                if count[i] == 0:
+                    continue
+                for b in range(2):
+                    got = _line_circle(vb, nv, lines[i, 0], lines[i, 1], lines[i, 2], lines[i, 3], lines[i, 4],
+                                       base[b, 0], base[b, 1], base[b, 2], sign, rv, tol, -math.inf)
+                    if got > nv and _on_piece(pieces, count, i, _along(lines[i], vb[nv, 0], vb[nv, 1])):
+                        nv = got
+        nc = _put_nudged(cb, nc, vb, nv, delta, False)
+        for part in range(2):
+            for i in range(m):
+                if cd[i, 0] == 0.0 and cd[i, 1] == 0.0:
+                    continue
+                # The apex is the start of its edges when the cone is not truncated.
+                if lines[2 * i, 4] == 0.0 and not _on_piece(pieces, count, 2 * i, 0.0):
+                    continue
+                if part == 0:
+                    cb[nc, 0], cb[nc, 1] = cd[i, 0], cd[i, 1]
+                else:
+                    cb[nc, 0], cb[nc, 1] = cd[i, 0] - delta * cd[i, 2], cd[i, 1] - delta * cd[i, 3]
+                nc += 1
+    if ncir:
+        nv = 0
+        for sign in (1.0, -1.0):
+            for i in range(ncir):
+                for b in range(2):
+                    nv = _circle_circle(vb, nv, circles[i, 0], circles[i, 1], circles[i, 2], base[b, 0], base[b, 1],
+                                        base[b, 2], sign, rv, tol, -math.inf, True)
+        nc = _put_nudged(cb, nc, vb, nv, delta, False)
+        cb, nc = _arc_extremes(cb, nc, circles, gx, gy, delta)
+    return cb[:nc].copy()
+
+
+@njit(cache=True)
+def _wedge_candidates(alpha, gx, gy, lines, circles, rv, delta, tol, pieces, count):
+    """Vertices on the wedge edges with every moving cone edge, RV circle and
+    truncation circle, nudged (the reference's ``_wedge_candidates``)."""
+    if alpha >= _PI:
+        return np.empty((0, 2))
+    nw = 1 if alpha <= 0.0 else 2
+    rays = np.empty((2, 2))
+    if nw == 1:
+        rays[0, 0], rays[0, 1] = gx, gy
+    else:
+        for k in range(2):
+            a = alpha if k == 0 else -alpha
+            co, si = math.cos(a), math.sin(a)
+            rays[k, 0], rays[k, 1] = co * gx - si * gy, si * gx + co * gy
+    base = _rv_circles(rv)
+    nl, ncir = lines.shape[0], circles.shape[0]
+    vb = np.empty((max(nw * nl, 2 * nw * (2 + ncir)), 8))
+    cb = np.empty((7 * (nw * nl + 2 * nw * (2 + ncir)), 2))
+    nv = 0
+    for k in range(nw):
+        for i in range(nl):
+            if (lines[i, 0] != 0.0 or lines[i, 1] != 0.0) and count[i] > 0:
+                got = _line_line(vb, nv, 0.0, 0.0, rays[k, 0], rays[k, 1], 0.0, lines[i, 0], lines[i, 1],
+                                 lines[i, 2], lines[i, 3], lines[i, 4], rv, tol, True, -math.inf)
+                if got > nv and _on_piece(pieces, count, i, _along(lines[i], vb[nv, 0], vb[nv, 1])):
+                    nv = got
+    nc = _put_nudged(cb, 0, vb, nv, delta, True)
+    nv = 0
+    for sign in (1.0, -1.0):
+        for k in range(nw):
+            for j in range(2 + ncir):
+                if j < 2:
+                    cx, cy, radius = base[j, 0], base[j, 1], base[j, 2]
+                else:
+                    cx, cy, radius = circles[j - 2, 0], circles[j - 2, 1], circles[j - 2, 2]
+                nv = _line_circle(vb, nv, 0.0, 0.0, rays[k, 0], rays[k, 1], 0.0, cx, cy, radius, sign, rv, tol,
+                                  -math.inf)
+    nc = _put_nudged(cb, nc, vb, nv, delta, True)
+    return cb[:nc].copy()
+
+
+# --------------------------------------------------------------------------
+# Section 2.3.2 MV: the fastest free candidate within the wedge
+# --------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def _select_fastest(pts, gx, gy, alpha, rv, cd, order, horizon):
+    """The reference's ``_select_fastest``: of the candidates in RV, in the
+    wedge and outside the union, the fastest; speeds within
+    SPEED_TIE_TOLERANCE of the fastest tie and the smallest angle to the goal
+    wins; angles within ANGLE_TIE_TOLERANCE tie and the largest ghat x v
+    (leftmost) wins. One pass instead of a sort: a candidate slower than the
+    fastest free one so far by more than the tolerance cannot enter the tie
+    band, so it is not tested. Returns (found, x, y)."""
+    m = pts.shape[0]
+    free = np.zeros(m, dtype=np.bool_)
+    best = -math.inf
+    for i in range(m):
+        x, y = pts[i, 0], pts[i, 1]
+        s = math.sqrt(x * x + y * y)
+        if s < best - SPEED_TIE_TOLERANCE or not _in_rv(x, y, rv, 0.0):
+            continue
+        if not _angle_to(x, y, gx, gy) <= alpha + _WEDGE_TOLERANCE:
+            continue
+        if _is_free(x, y, cd, order, horizon):
+            free[i] = True
+            best = max(best, s)
+    # The smallest angle among the band's free candidates, then its angle
+    # ties: the most to the left of the goal direction wins (the reference).
+    low = math.inf
+    for i in range(m):
+        if free[i]:
+            x, y = pts[i, 0], pts[i, 1]
+            if math.sqrt(x * x + y * y) >= best - SPEED_TIE_TOLERANCE:
+                low = min(low, _angle_to(x, y, gx, gy))
+    pick, pick_cross, pick_ang, pick_s = -1, -math.inf, math.inf, -math.inf
+    for i in range(m):
+        if not free[i]:
+            continue
+        x, y = pts[i, 0], pts[i, 1]
+        s = math.sqrt(x * x + y * y)
+        a = _angle_to(x, y, gx, gy)
+        if s < best - SPEED_TIE_TOLERANCE or a > low + ANGLE_TIE_TOLERANCE:
+            continue
+        c = gx * y - gy * x
+        if c > pick_cross or (c == pick_cross and (a < pick_ang or (a == pick_ang and s > pick_s))):
+            pick, pick_cross, pick_ang, pick_s = i, c, a, s
+    if pick < 0:
+        return False, 0.0, 0.0
+    return True, pts[pick, 0], pts[pick, 1]
+
+
+@njit(cache=True)
+def _free_intervals(lines, ranges, cd, horizon, margin, order):
+    """(L, _MAX_PIECES, 2) pieces of each cone edge's lambda range inside RV
+    that no other cone holds deeper than ``margin``, and (L,) their count.
+
+    Where VO_j is convex (untruncated, or the half-plane of a robot inside)
+    its depth along a line is the minimum of two affine functions (the
+    signed distances to its edge lines), so the part deeper than the margin
+    is one interval, cut from the range. A vertex outside every piece, and
+    its nudged copies, is inside some VO_j: not free. Conservative where a
+    line would need more than _MAX_PIECES pieces (it keeps the rest whole).
+    ``order``: the cones tried first; one that empties a line moves to the
+    front."""
+    nl, m = lines.shape[0], cd.shape[0]
+    pieces = np.empty((nl, _MAX_PIECES, 2))
+    count = np.zeros(nl, dtype=np.int64)
+    tmp = np.empty((_MAX_PIECES + 1, 2))
+    ext = margin
+    for i in range(nl):
+        if not ranges[i, 0] > 0.0:
+            continue
+        pieces[i, 0, 0], pieces[i, 0, 1] = ranges[i, 2] - ext, ranges[i, 3] + ext
+        count[i] = 1
+        px, py, dx, dy = lines[i, 0], lines[i, 1], lines[i, 2], lines[i, 3]
+        own = i // 2
+        for k in range(m):
+            j = order[k]
+            if j == own:
+                continue
+            c = cd[j]
+            if not (c[5] > 0.0 and c[6] > 0.0):
+                continue
+            inside = c[5] <= c[6]
+            if not inside and math.isfinite(horizon):
+                continue  # a truncated cone is not convex
+            wx, wy = px - c[0], py - c[1]
+            lo, hi = -math.inf, math.inf
+            if inside:
+                a_, b_ = wx * c[2] + wy * c[3], dx * c[2] + dy * c[3]
+                lo, hi = _half_line(a_, b_, margin, lo, hi)
+            else:
+                # Edge directions of cone j are its two rows of ``lines``.
+                ex, ey = lines[2 * j, 2], lines[2 * j, 3]
+                fx, fy = lines[2 * j + 1, 2], lines[2 * j + 1, 3]
+                lo, hi = _half_line(wx * ey - wy * ex, dx * ey - dy * ex, margin, lo, hi)
+                lo, hi = _half_line(fx * wy - fy * wx, fx * dy - fy * dx, margin, lo, hi)
+            if not lo < hi:
+                continue
+            # Cut (lo, hi) out of the pieces of line i.
+            n = count[i]
+            out = 0
+            for p in range(n):
+                a0, a1 = pieces[i, p, 0], pieces[i, p, 1]
+                if hi <= a0 or lo >= a1:
+                    if out < _MAX_PIECES + 1:
+                        tmp[out, 0], tmp[out, 1] = a0, a1
+                    out += 1
+                    continue
+                if a0 < lo:
+                    if out < _MAX_PIECES + 1:
+                        tmp[out, 0], tmp[out, 1] = a0, lo
+                    out += 1
+                if hi < a1:
+                    if out < _MAX_PIECES + 1:
+                        tmp[out, 0], tmp[out, 1] = hi, a1
+                    out += 1
+            if out > _MAX_PIECES:
+                continue
+            for p in range(out):
+                pieces[i, p, 0], pieces[i, p, 1] = tmp[p, 0], tmp[p, 1]
+            count[i] = out
+            if out == 0:
+                if k > 0:
+                    order[k], order[0] = order[0], j
+                break
+    return pieces, count
+
+
+@njit(cache=True)
+def _half_line(a, b, margin, lo, hi):
+    """(lo, hi) intersected with {lambda : a + b lambda >= margin}."""
+    if b > 0.0:
+        return max(lo, (margin - a) / b), hi
+    if b < 0.0:
+        return lo, min(hi, (margin - a) / b)
+    if a >= margin:
+        return lo, hi
+    return math.inf, -math.inf
+
+
+@njit(cache=True)
+def _along(line, x, y):
+    """The parameter lambda of the point (x, y) of a line row."""
+    return (x - line[0]) * line[2] + (y - line[1]) * line[3]
+
+
+@njit(cache=True)
+def _on_piece(pieces, count, i, lam):
+    for p in range(count[i]):
+        if pieces[i, p, 0] <= lam <= pieces[i, p, 1]:
+            return True
+    return False
+
+
+@njit(cache=True)
+def _pairwise_vertices(floor, lines, ranges, circles, cranges, rv, delta, cd, horizon, pieces, count):
+    """Cone-cone vertices faster than ``floor`` inside RV, in the reference's
+    order (static rays with moving rays, moving ray pairs with distinct
+    apexes, rays with circles, circle pairs), except crossings of cone edges
+    off their free pieces (``_free_intervals``), which are not free. Returns
+    (V, 8) vertex rows."""
+    tol = 10.0 * delta
+    nl = 0
+    li = np.empty(lines.shape[0], dtype=np.int64)
+    for i in range(lines.shape[0]):
+        if ranges[i, 0] > 0.0 and ranges[i, 1] > floor + tol and count[i] > 0:
+            li[nl] = i
+            nl += 1
+    ci = np.empty(circles.shape[0], dtype=np.int64)
+    ncir = 0
+    for i in range(circles.shape[0]):
+        if cranges[i, 0] > 0.0 and cranges[i, 1] > floor + tol:
+            ci[ncir] = i
+            ncir += 1
+    vb, nv = np.empty((64, 8)), 0
+    zero = np.empty(nl, dtype=np.int64)
+    other = np.empty(nl, dtype=np.int64)
+    nz = no = 0
+    for r in range(nl):
+        i = li[r]
+        if lines[i, 0] == 0.0 and lines[i, 1] == 0.0:
+            zero[nz] = i
+            nz += 1
+        else:
+            other[no] = i
+            no += 1
+    for a in range(nz + no):
+        ia = zero[a] if a < nz else other[a - nz]
+        for b in range(0 if a < nz else a - nz + 1, no):
+            ib = other[b]
+            if a >= nz and lines[ia, 0] == lines[ib, 0] and lines[ia, 1] == lines[ib, 1]:
+                continue
+            la, lb = lines[ia], lines[ib]
+            den = la[2] * lb[3] - la[3] * lb[2]
+            if not abs(den) > _PARALLEL:
+                continue
+            relx, rely = lb[0] - la[0], lb[1] - la[1]
+            if not _on_piece(pieces, count, ia, (relx * lb[3] - rely * lb[2]) / den):
+                continue
+            if not _on_piece(pieces, count, ib, (relx * la[3] - rely * la[2]) / den):
+                continue
+            vb = _room(vb, nv, 1)
+            nv = _line_line(vb, nv, la[0], la[1], la[2], la[3], la[4], lb[0], lb[1], lb[2], lb[3], lb[4], rv, tol,
+                            False, floor)
+    if ncir:
+        for sign in (1.0, -1.0):
+            for r in range(nl):
+                la = lines[li[r]]
+                for s in range(ncir):
+                    c = circles[ci[s]]
+                    vb = _room(vb, nv, 1)
+                    nv = _line_circle(vb, nv, la[0], la[1], la[2], la[3], la[4], c[0], c[1], c[2], sign, rv, tol,
+                                      floor)
+        for sign in (1.0, -1.0):
+            for a in range(ncir):
+                for b in range(a + 1, ncir):
+                    c1, c2 = circles[ci[a]], circles[ci[b]]
+                    vb = _room(vb, nv, 1)
+                    nv = _circle_circle(vb, nv, c1[0], c1[1], c1[2], c2[0], c2[1], c2[2], sign, rv, tol, floor, True)
+    return vb[:nv].copy()
+
+
+@njit(cache=True)
+def _fresh(pts, gx, gy, known_empty):
+    if known_empty < 0.0:
+        return pts
+    keep = np.empty(pts.shape[0], dtype=np.bool_)
+    for i in range(pts.shape[0]):
+        keep[i] = _angle_to(pts[i, 0], pts[i, 1], gx, gy) > known_empty - 1e-9
+    return pts[keep]
+
+
+@njit(cache=True)
+def _rv_samples(rv, n_headings, n_speeds):
+    """The reference's ``reachable_velocity_samples`` (RV not empty)."""
+    sx, sy = _stop_velocity(rv)
+    vcx, vcy, vmax, reach, tol = rv[1], rv[2], rv[0], rv[3], rv[4]
+    if math.sqrt(vcx * vcx + vcy * vcy) <= vmax:
+        qx, qy = vcx, vcy
+    else:
+        qx, qy = sx, sy
+    out = np.empty((n_headings * n_speeds + 3, 2))
+    out[0, 0], out[0, 1] = qx, qy
+    n = 1
+    for h in range(n_headings):
+        theta = _TWO_PI * h / n_headings
+        dx, dy = math.cos(theta), math.sin(theta)
+        best = math.inf
+        for k in range(2):
+            cx, cy, radius = (0.0, 0.0, vmax) if k == 0 else (vcx, vcy, reach)
+            relx, rely = qx - cx, qy - cy
+            beta = dx * relx + dy * rely
+            cr = dx * rely - dy * relx
+            disc = radius * radius - cr * cr
+            best = min(best, max(math.sqrt(max(disc, 0.0)) - beta, 0.0))
+        best = max(best - tol, 0.0)
+        for s in range(n_speeds):
+            f = (s + 1) / n_speeds
+            x, y = qx + (best * f) * dx, qy + (best * f) * dy
+            if _in_rv(x, y, rv, 0.0):
+                out[n, 0], out[n, 1] = x, y
+                n += 1
+    for x, y in ((vcx, vcy), (0.0, 0.0)):
+        if _in_rv(x, y, rv, 0.0):
+            out[n, 0], out[n, 1] = x, y
+            n += 1
+    return out[:n].copy()
+
+
+@njit(cache=True)
+def _fallback(rv, lens, cd_ttc, gx, gy, n_headings, n_speeds):
+    """Max time to collision over RV samples and the lens candidates, ties
+    (relative 1e-9) won by the speed towards the goal, then the earlier
+    candidate; else stop. Returns (vx, vy, fallback code).
+
+    A candidate's minimum over the cones is needed only while it can still
+    reach the tie band of the best one: candidates go in decreasing order of
+    an upper bound (their minimum over the biggest cones) and each stops
+    once below the band; once the bound itself is below it, the rest are
+    skipped."""
+    samples = _rv_samples(rv, n_headings, n_speeds)
+    cand = np.empty((samples.shape[0] + lens.shape[0], 2))
+    n = 0
+    for src in (samples, lens):
+        for i in range(src.shape[0]):
+            if _in_rv(src[i, 0], src[i, 1], rv, 0.0):
+                cand[n, 0], cand[n, 1] = src[i, 0], src[i, 1]
+                n += 1
+    if n == 0:
+        sx, sy = _stop_velocity(rv)
+        return sx, sy, _STOP
+    m = cd_ttc.shape[0]
+    order = np.argsort(-cd_ttc[:, 4])  # biggest cones (nearest obstacles) first
+    head = min(m, 16)
+    bound = np.empty(n)
+    for i in range(n):
+        t = math.inf
+        for k in range(head):
+            j = order[k]
+            t = min(t, _entry_time(cand[i, 0] - cd_ttc[j, 0], cand[i, 1] - cd_ttc[j, 1], cd_ttc[j, 9],
+                                   cd_ttc[j, 10], cd_ttc[j, 6], cd_ttc[j, 11]))
+        if t != t:
+            sx, sy = _stop_velocity(rv)
+            return sx, sy, _STOP
+        bound[i] = t
+    ttc = np.full(n, -math.inf)  # -inf: below the tie band, not computed to the end
+    best = -math.inf
+    for i in np.argsort(-bound, kind="mergesort"):
+        band = best if math.isinf(best) else best * (1.0 - 1e-9)
+        if bound[i] < band:
+            break
+        x, y = cand[i, 0], cand[i, 1]
+        t = math.inf
+        for k in range(m):
+            j = order[k]
+            tj = _entry_time(x - cd_ttc[j, 0], y - cd_ttc[j, 1], cd_ttc[j, 9], cd_ttc[j, 10], cd_ttc[j, 6],
+                             cd_ttc[j, 11])
+            if tj != tj:
+                sx, sy = _stop_velocity(rv)
+                return sx, sy, _STOP
+            if tj < t:
+                t = tj
+                if t < band:
+                    break
+        if t >= band:
+            ttc[i] = t
+            best = max(best, t)
+    band = best if math.isinf(best) else best * (1.0 - 1e-9)
+    pick, score = -1, -math.inf
+    for i in range(n):
+        tied = ttc[i] == best if math.isinf(best) else ttc[i] >= band
+        if tied:
+            s = cand[i, 0] * gx + cand[i, 1] * gy
+            if pick < 0 or s > score:
+                pick, score = i, s
+    return cand[pick, 0], cand[pick, 1], _MAX_TTC
+
+
+@njit(cache=True)
+def _fastest_in_wedge(alpha, known_empty, gx, gy, rv, delta, tol, fixed, lines, ranges, circles, cranges,
+                      cd, order, horizon, pieces, count, memo_floor, memo):
+    """The reference's ``_fastest_in_wedge``. ``memo_floor``/``memo``: the
+    pairwise vertices of this decision and the floor they were formed for.
+    Returns (found, x, y, memo_floor, memo)."""
+    wedge = _wedge_candidates(alpha, gx, gy, lines, circles, rv, delta, tol, pieces, count)
+    cheap = np.empty((fixed.shape[0] + wedge.shape[0], 2))
+    cheap[: fixed.shape[0]] = fixed
+    cheap[fixed.shape[0]:] = wedge
+    cheap = _fresh(cheap, gx, gy, known_empty)
+    found, bx, by = _select_fastest(cheap, gx, gy, alpha, rv, cd, order, horizon)
+    floor = math.sqrt(bx * bx + by * by) if found else -math.inf
+    if memo_floor != memo_floor or memo_floor > floor:
+        memo = _pairwise_vertices(floor, lines, ranges, circles, cranges, rv, delta, cd, horizon, pieces, count)
+        memo_floor = floor
+    vb = np.empty((memo.shape[0], 8))
+    nv = 0
+    for i in range(memo.shape[0]):
+        x, y = memo[i, 0], memo[i, 1]
+        if math.sqrt(x * x + y * y) > floor and _angle_to(x, y, gx, gy) <= alpha + 1e-6:
+            vb[nv] = memo[i]
+            nv += 1
+    if nv == 0:
+        return found, bx, by, memo_floor, memo
+    pairs = _fresh(_nudged(vb, nv, delta, False), gx, gy, known_empty)
+    if pairs.shape[0] == 0:
+        return found, bx, by, memo_floor, memo
+    if found:
+        both = np.empty((pairs.shape[0] + 1, 2))
+        both[0, 0], both[0, 1] = bx, by
+        both[1:] = pairs
+        pairs = both
+    found, bx, by = _select_fastest(pairs, gx, gy, alpha, rv, cd, order, horizon)
+    return found, bx, by, memo_floor, memo
+
+
+@njit(cache=True)
+def _accepted(ok, x, y, accept_stop):
+    """A wedge's answer counts: found, and not a stop unless stops are accepted."""
+    return ok and (accept_stop or math.sqrt(x * x + y * y) > SPEED_TIE_TOLERANCE)
+
+
+@njit(cache=True)
+def _max_velocity(px, py, gx_, gy_, vcx, vcy, max_speed, max_accel, dt, robot_radius, centers, radii,
+                  velocities, horizon, margin, half_angle, widen_step, accept_stop, n_headings, n_speeds):
+    """The whole MV decision; returns (vx, vy, fallback code, half-angle used)."""
+    rv = _make_rv(vcx, vcy, max_speed, max_accel * dt)
+    alpha = min(half_angle, _PI)
+    # Goal direction, or v_current's at the goal, or +x.
+    gx, gy = 1.0, 0.0
+    for k in range(2):
+        dx, dy = (gx_ - px, gy_ - py) if k == 0 else (vcx, vcy)
+        n = math.hypot(dx, dy)
+        if n > 0.0 and math.isfinite(n):
+            gx, gy = dx / n, dy / n
+            break
+    sx, sy = _stop_velocity(rv)
+    if math.sqrt(sx * sx + sy * sy) > rv[0] + rv[4]:
+        return sx, sy, _STOP, _PI
+    cones = _cones(px, py, robot_radius, centers, radii, velocities, margin)
+    if rv[3] <= rv[0]:
+        bcx, bcy, brad = rv[1], rv[2], rv[3]
+    else:
+        bcx, bcy, brad = 0.0, 0.0, rv[0]
+    n = cones.shape[0]
+    keep = np.zeros(n, dtype=np.bool_)
+    keep_ttc = np.zeros(n, dtype=np.bool_)
+    finite = math.isfinite(horizon)
+    for i in range(n):
+        keep_ttc[i] = _cone_meets_disc(cones[i], bcx, bcy, brad, horizon, False)
+        # The horizon can only drop cones (and does nothing when infinite).
+        keep[i] = keep_ttc[i] and (not finite or _cone_meets_disc(cones[i], bcx, bcy, brad, horizon, True))
+    cd, cd_ttc = cones[keep], cones[keep_ttc]
+    delta = _NUDGE * rv[5]
+    tol = 10.0 * delta
+    lens = _lens_candidates(rv, gx, gy, delta, tol)
+    if _disc_inside_some_cone(cones, bcx, bcy, brad, 1e-9 * rv[5], horizon):
+        vx, vy, code = _fallback(rv, lens, cd_ttc, gx, gy, n_headings, n_speeds)
+        return vx, vy, code, _PI
+    lines, circles = _curves(cd, horizon)
+    ranges = _line_ranges(lines, rv, tol)
+    cranges = _circle_ranges(circles, rv, tol)
+    order = np.argsort(-cd[:, 4])  # biggest cones first: they hold the most
+    # Deeper than the nudge, the slack of the RV test and rounding.
+    pieces, count = _free_intervals(lines, ranges, cd, horizon, 1e-9 * rv[5] + 2.0 * delta + tol, order.copy())
+    fixed = _fixed_candidates(cd, lines, circles, rv, gx, gy, delta, tol, lens, pieces, count)
+    memo_floor, memo = math.nan, np.empty((0, 8))
+    ok, bx, by, memo_floor, memo = _fastest_in_wedge(
+        alpha, -1.0, gx, gy, rv, delta, tol, fixed, lines, ranges, circles, cranges, cd, order, horizon,
+        pieces, count, memo_floor, memo)
+    if _accepted(ok, bx, by, accept_stop):
+        return bx, by, _NONE, alpha
+    empty = alpha if not ok else -1.0
+    if alpha < _PI:
+        wok, wx, wy, memo_floor, memo = _fastest_in_wedge(
+            _PI, empty, gx, gy, rv, delta, tol, fixed, lines, ranges, circles, cranges, cd, order, horizon,
+            pieces, count, memo_floor, memo)
+    else:
+        wok, wx, wy = ok, bx, by
+    if not wok:
+        vx, vy, code = _fallback(rv, lens, cd_ttc, gx, gy, n_headings, n_speeds)
+        return vx, vy, code, _PI
+    if not _accepted(wok, wx, wy, accept_stop):
+        return wx, wy, _WIDENED, _PI
+    widened = alpha + widen_step
+    while widened < _PI:
+        ok, bx, by, memo_floor, memo = _fastest_in_wedge(
+            widened, empty, gx, gy, rv, delta, tol, fixed, lines, ranges, circles, cranges, cd, order, horizon,
+            pieces, count, memo_floor, memo)
+        if _accepted(ok, bx, by, accept_stop):
+            return bx, by, _WIDENED, widened
+        if not ok:
+            empty = widened
+        widened += widen_step
+    return wx, wy, _WIDENED, _PI
+
+
+# --------------------------------------------------------------------------
+# Whole-union tests used by IAPF-MVVO's switching rules
+# --------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def _min_collision_time(vx, vy, px, py, robot_radius, centers, radii, velocities, margin):
+    """Earliest entry of the constant velocity (vx, vy) into any inflated disc,
+    the horizon ignored (the reference's ``time_to_collision``)."""
+    best = math.inf
+    for i in range(centers.shape[0]):
+        inflated = radii[i] + robot_radius + margin
+        rx, ry = centers[i, 0] - px, centers[i, 1] - py
+        d = math.hypot(rx, ry)
+        t = _entry_time(vx - velocities[i, 0], vy - velocities[i, 1], -rx, -ry, inflated,
+                        (d - inflated) * (d + inflated))
+        if t < best:
+            best = t
+    return best
+
+
+@njit(cache=True)
+def _in_union(vx, vy, px, py, robot_radius, centers, radii, velocities, margin, horizon):
+    """(vx, vy) in some VO_i (Eq. 3), the reference's ``in_union``."""
+    for i in range(centers.shape[0]):
+        inflated = radii[i] + robot_radius + margin
+        rx, ry = centers[i, 0] - px, centers[i, 1] - py
+        d = math.hypot(rx, ry)
+        if _hit(vx - velocities[i, 0], vy - velocities[i, 1], -rx, -ry, inflated,
+                (d - inflated) * (d + inflated), horizon):
+            return True
+    return False
+
+
+# --------------------------------------------------------------------------
+# Python entry points
+# --------------------------------------------------------------------------
+
+
+def _obstacles(centers, radii, velocities) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    c = np.ascontiguousarray(centers, dtype=float).reshape(-1, 2)
+    r = np.ascontiguousarray(radii, dtype=float).reshape(-1)
+    u = np.ascontiguousarray(velocities, dtype=float).reshape(-1, 2)
+    if not (c.shape[0] == r.shape[0] == u.shape[0]):
+        raise ValueError(f"centers {c.shape}, radii {r.shape}, velocities {u.shape} disagree")
+    return c, r, u
+
+
+def max_velocity(
+    position, goal, v_current, max_speed: float, max_accel: float, dt: float, robot_radius: float,
+    centers, radii, velocities, *, horizon: float, margin: float, half_angle: float, widen_step: float,
+    accept_stop: bool, n_headings: int, n_speeds: int,
+) -> tuple[np.ndarray, str, float]:
+    """MV (section 2.3.2) from the raw obstacle arrays: what
+    ``research.velocity_obstacle.max_velocity`` returns for the cones
+    ``velocity_obstacles(position, robot_radius, centers, radii, velocities,
+    horizon=horizon, margin=margin)``, as (velocity (2,) [m/s], fallback,
+    half-angle used [rad]). Units and arguments as there; inputs are trusted
+    to be finite (the simulator's observation), their shapes are checked."""
+    if not (half_angle >= 0.0 and widen_step > 0.0 and horizon > 0.0 and n_headings >= 1 and n_speeds >= 1):
+        raise ValueError(
+            f"need half_angle >= 0, widen_step > 0, horizon > 0, n_headings and n_speeds >= 1; got {half_angle!r}, "
+            f"{widen_step!r}, {horizon!r}, {n_headings!r}, {n_speeds!r}"
+        )
+    c, r, u = _obstacles(centers, radii, velocities)
+    vx, vy, code, used = _max_velocity(
+        float(position[0]), float(position[1]), float(goal[0]), float(goal[1]),
+        float(v_current[0]), float(v_current[1]), float(max_speed), float(max_accel), float(dt),
+        float(robot_radius), c, r, u, float(horizon), float(margin), float(half_angle), float(widen_step),
+        bool(accept_stop), int(n_headings), int(n_speeds),
+    )
+    return np.array([vx, vy]), FALLBACKS[code], float(used)
+
+
+def time_to_collision(v, position, robot_radius: float, centers, radii, velocities, margin: float) -> float:
+    """Earliest time [s] holding velocity ``v`` (2,) enters an inflated disc;
+    inf if never (the reference's ``time_to_collision`` of one velocity)."""
+    c, r, u = _obstacles(centers, radii, velocities)
+    return float(_min_collision_time(float(v[0]), float(v[1]), float(position[0]), float(position[1]),
+                                     float(robot_radius), c, r, u, float(margin)))
+
+
+def in_union(v, position, robot_radius: float, centers, radii, velocities, margin: float, horizon: float) -> bool:
+    """Velocity ``v`` (2,) lies in the dangerous region (Eq. 3)."""
+    c, r, u = _obstacles(centers, radii, velocities)
+    return bool(_in_union(float(v[0]), float(v[1]), float(position[0]), float(position[1]), float(robot_radius),
+                          c, r, u, float(margin), float(horizon)))
