@@ -27,7 +27,11 @@ machine, and prints as markdown (and writes as JSON, atomically):
    the episode itself, its log).
 5. ``long_episode``: peak RSS [KiB] and .rrd size of one fully logged
    ``--long-steps`` episode among 1000 static discs, in a subprocess (< 1 GiB).
-6. ``machine``: CPU, cores, RAM, Python, numpy, rerun, pyrvo, git commit.
+6. ``compile``: the one-off cost of the numba-compiled MV decision
+   (research.vo_compiled): import plus first call in a fresh process with
+   an empty numba cache (compiling), and again with that cache (loading).
+   Planner steps above are timed after it, so they never include it.
+7. ``machine``: CPU, cores, RAM, Python, numpy, numba, rerun, pyrvo, git commit.
 
 JSON keys: ``machine``, ``options``, ``step_cost`` (rows: planner, mode, n,
 moving, median_us, q10_us, q90_us, repeats, reset_s), ``skipped`` (planner,
@@ -39,7 +43,7 @@ log_us_per_step), ``sweep`` (jobs, command, runs: [workers, seconds, cpu_s,
 cores_used, load_before, mean_job_s, jobs_in_flight, episodes_per_s], speedup, overhead: null or the
 breakdown of ``sweep_overhead``), ``long_episode`` (steps, requested_steps,
 obstacles, planner, outcome, seconds, peak_rss_kib, peak_rss_children_kib,
-rrd_bytes), with ``--profile`` also ``profile``
+rrd_bytes), ``compile`` (null without numba, else cold_s, warm_s, cache_bytes), with ``--profile`` also ``profile``
 (the slowest step's top functions by own time). Times in us, ms or s as named.
 """
 
@@ -600,6 +604,42 @@ def long_episode(steps: int, tmp: Path) -> dict:
 # --------------------------------------------------------------------------
 
 
+COMPILE_PROBE = """
+import time
+t0 = time.perf_counter()
+from research import vo_compiled
+from research.perf_scenes import scene
+from research.config import VOConfig
+obs, _ = scene(10, moving=True, seed=0)
+c = VOConfig()
+vo_compiled.max_velocity(obs.position, obs.goal, obs.velocity, obs.max_speed, obs.max_accel, obs.dt, obs.radius,
+    obs.obstacle_centers, obs.obstacle_radii, obs.obstacle_velocities, horizon=c.horizon, margin=c.margin,
+    half_angle=c.half_angle, widen_step=c.widen_step, accept_stop=c.accept_stop, n_headings=c.n_headings,
+    n_speeds=c.n_speeds)
+print(time.perf_counter() - t0)
+"""
+
+
+def compile_cost(tmp: Path) -> dict | None:
+    """[s] import + first MV call of research.vo_compiled in a fresh process,
+    with an empty numba cache (cold: compiles) and then with that cache
+    (warm: loads); None when numba is not installed."""
+    if _version("numba") is None:
+        return None
+    cache = tmp / "numba_cache"
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
+
+    def once() -> float:
+        out = subprocess.run([sys.executable, "-c", COMPILE_PROBE], cwd=ROOT, env=env, capture_output=True,
+                             text=True, check=True).stdout
+        return float(out.strip().splitlines()[-1])
+
+    cold = once()
+    warm = once()
+    size = sum(f.stat().st_size for f in cache.rglob("*") if f.is_file())
+    return {"cold_s": cold, "warm_s": warm, "cache_bytes": size}
+
+
 def _version(package: str) -> str | None:
     try:
         return metadata.version(package)
@@ -637,6 +677,7 @@ def machine() -> dict:
         "numpy": np.__version__,
         "rerun": _version("rerun-sdk"),
         "pyrvo": _version("pyrvo"),
+        "numba": _version("numba"),
         "hydra": _version("hydra-core"),
         "git_commit": git("rev-parse", "HEAD"),
         "git_dirty": bool(status) if status is not None else None,
@@ -665,7 +706,7 @@ def render(result: dict) -> str:
     lines += [
         f"# research.bench, {m['date_utc']} UTC", "",
         f"- machine: {m['cpu']}, {m['cores']} cores ({m['usable_cores']} usable), {ram} RAM",
-        f"- Python {m['python']}, numpy {m['numpy']}, rerun-sdk {m['rerun']}, pyrvo {m['pyrvo']}, "
+        f"- Python {m['python']}, numpy {m['numpy']}, numba {m.get('numba')}, rerun-sdk {m['rerun']}, pyrvo {m['pyrvo']}, "
         f"hydra-core {m['hydra']}",
         f"- git {m['git_commit']}{dirty}",
         f"- load average at the start: {', '.join(f'{x:.2f}' for x in m['load_average'])} (other work on the "
@@ -772,6 +813,14 @@ def render(result: dict) -> str:
     lines += [f"## Long episode: {e['steps']} steps among {e['obstacles']} static discs, {e['planner']}, fully logged",
               "", f"- outcome {e['outcome']}, {e['seconds']:.1f} s",
               f"- peak RSS {e['peak_rss_kib'] / 1024:.0f} MiB, .rrd {e['rrd_bytes'] / 2**20:.1f} MiB", ""]
+    c = result.get("compile")
+    lines += ["## Compile cost of the numba MV decision (research.vo_compiled)", ""]
+    if c is None:
+        lines += ["- numba not installed: the VO planners run the numpy reference", ""]
+    else:
+        lines += [f"- first use on a fresh machine (import, compile, first call): {c['cold_s']:.1f} s, once; "
+                  f"the cache it writes: {c['cache_bytes'] / 2**20:.1f} MiB",
+                  f"- every later process (import, load the cache, first call): {c['warm_s']:.2f} s", ""]
     return "\n".join(lines)
 
 
@@ -829,6 +878,8 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="bench_") as tmp, \
             initialize_config_dir(version_base="1.3", config_dir=str(CONF)):
         tmp = Path(tmp)
+        progress("0. compile cost of the numba MV decision")
+        result["compile"] = compile_cost(tmp)
         progress("1. planner steps")
         result["step_cost"], result["skipped"], result["skipped_cells"] = step_costs(
             sizes, budget, lo, hi, args.seed, reset_limit, progress)

@@ -36,7 +36,7 @@ def report(tmp_path_factory):
 
 def test_every_section_is_there(report):
     assert {"machine", "options", "step_cost", "skipped", "skipped_cells", "orca_reference", "targets", "logging", "sweep",
-            "long_episode"} <= set(report)
+            "long_episode", "compile"} <= set(report)
     m = report["machine"]
     assert {"cpu", "cores", "ram_bytes", "python", "numpy", "rerun", "git_commit"} <= set(m)
     assert positive(m["cores"]) and positive(m["ram_bytes"]) and m["python"] and m["numpy"] and m["rerun"]
@@ -117,3 +117,13 @@ def test_the_sweep_diagnosis_renders(report):
                 "per_job_cpu_s": both, "in_process": in_process, "per_job_overhead_cpu_s": 0.1, "ideal_speedup": 1.8}
     text = render({**report, "sweep": {**report["sweep"], "overhead": overhead}})
     assert "Where the time goes" in text and "1.80" in text
+
+
+def test_compile_cost_is_measured_apart_from_the_steps(report):
+    c = report["compile"]
+    if report["machine"].get("numba") is None:
+        assert c is None
+        return
+    # a cold compile writes the cache a warm start then only loads
+    assert positive(c["cold_s"]) and positive(c["warm_s"]) and c["cache_bytes"] > 0
+    assert c["warm_s"] < c["cold_s"]
