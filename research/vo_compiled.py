@@ -645,8 +645,8 @@ def _free_intervals(lines, ranges, cd, horizon, margin, order):
     is one interval, cut from the range. A vertex outside every piece, and
     its nudged copies, is inside some VO_j: not free. Conservative where a
     line would need more than _MAX_PIECES pieces (it keeps the rest whole).
-    ``order``: the cones tried first; one that empties a line moves to the
-    front."""
+    ``order``: the cones in the order tried; one that cuts a line moves to
+    the front."""
     nl, m = lines.shape[0], cd.shape[0]
     pieces = np.empty((nl, _MAX_PIECES, 2))
     count = np.zeros(nl, dtype=np.int64)
@@ -680,10 +680,10 @@ def _free_intervals(lines, ranges, cd, horizon, margin, order):
                 fx, fy = lines[2 * j + 1, 2], lines[2 * j + 1, 3]
                 lo, hi = _half_line(wx * ey - wy * ex, dx * ey - dy * ex, margin, lo, hi)
                 lo, hi = _half_line(fx * wy - fy * wx, fx * dy - fy * dx, margin, lo, hi)
-            if not lo < hi:
+            n = count[i]
+            if not (lo < hi and lo < pieces[i, n - 1, 1] and hi > pieces[i, 0, 0]):
                 continue
             # Cut (lo, hi) out of the pieces of line i.
-            n = count[i]
             out = 0
             for p in range(n):
                 a0, a1 = pieces[i, p, 0], pieces[i, p, 1]
@@ -705,9 +705,9 @@ def _free_intervals(lines, ranges, cd, horizon, margin, order):
             for p in range(out):
                 pieces[i, p, 0], pieces[i, p, 1] = tmp[p, 0], tmp[p, 1]
             count[i] = out
+            if k > 0:  # a cone that cut this edge is likely to cut the next ones
+                order[k], order[0] = order[0], j
             if out == 0:
-                if k > 0:
-                    order[k], order[0] = order[0], j
                 break
     return pieces, count
 
