@@ -198,6 +198,23 @@ class VOConfig:
     accept_stop: bool = False
     n_headings: int = 72  # RAV samples logged and used by the max-TTC fallback
     n_speeds: int = 6
+    # Which implementation runs the MV decision and IAPF-MVVO's whole-union
+    # tests (time to collision of IAPF's command, goal direction in the
+    # union): "numpy" (research.velocity_obstacle, the reference), "numba"
+    # (research.vo_compiled, the same decisions compiled, ~30-50x faster per
+    # step; a ConfigError naming `pip install numba` when numba is missing),
+    # "auto" (numba when it is installed, else numpy). TG (vo_tg) always runs
+    # on numpy: only MV is compiled. The logged velocity-space picture is
+    # always the reference's.
+    backend: str = "auto"
+
+
+VO_BACKENDS = ("auto", "numba", "numpy")
+
+
+def check_vo_backend(cfg: VOConfig) -> None:
+    if cfg.backend not in VO_BACKENDS:
+        raise ConfigError(f"planner.vo.backend must be one of {', '.join(VO_BACKENDS)}, got {cfg.backend!r}")
 
 
 @dataclass
@@ -472,6 +489,8 @@ def validate_run_config(cfg: RunConfig) -> None:
             raise ConfigError(f"gains.{name} must be >= 0, got {getattr(cfg.gains, name)}")
     for name in ("d_goal", "d_max", "repulsion_length"):
         _check_positive(getattr(cfg.gains, name), f"gains.{name}")
+    if isinstance(getattr(cfg.planner, "vo", None), VOConfig):
+        check_vo_backend(cfg.planner.vo)
 
 
 def to_run_config(cfg: DictConfig) -> RunConfig:

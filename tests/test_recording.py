@@ -72,7 +72,7 @@ class Scripted:
         else:
             m = k % 3
             angles = np.linspace(0.0, 1.0, m)
-            vo = VODiagnostics(
+            vo = VODiagnostics.of(
                 apex=np.column_stack([0.1 * np.arange(m), np.full(m, -0.05)]),
                 left=np.column_stack([np.cos(angles), np.sin(angles)]),
                 right=np.column_stack([np.cos(angles + 0.3), np.sin(angles + 0.3)]),

@@ -16,8 +16,9 @@ so that a step is still a function of the observation and the state.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any, ClassVar, Protocol
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any, Callable, ClassVar, Protocol
 
 import numpy as np
 
@@ -62,6 +63,9 @@ class Forces:
         return self.attractive + self.repulsive
 
 
+Picture = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # apex, left, right, rav
+
+
 @dataclass(frozen=True)
 class VODiagnostics:
     """The velocity-space picture of one MVVO / VO step.
@@ -71,16 +75,43 @@ class VODiagnostics:
     avoidance velocities (eq. 4). wedge: goal direction angle and half-angle
     [rad] actually used. chosen (2,) [m/s]. fallback: "none", "widened",
     "max_ttc" or "stop".
+
+    The four arrays are drawn by ``picture`` on first access, once: building
+    the cones and testing the RAV samples costs more than the compiled MV
+    decision itself, and an unlogged run never reads them. ``of`` takes
+    arrays already at hand.
     """
 
-    apex: np.ndarray
-    left: np.ndarray
-    right: np.ndarray
-    rav: np.ndarray
+    picture: Callable[[], Picture] = field(repr=False)
     goal_angle: float
     half_angle: float
     chosen: np.ndarray
     fallback: str
+
+    @classmethod
+    def of(cls, apex, left, right, rav, goal_angle: float, half_angle: float, chosen, fallback: str) -> VODiagnostics:
+        arrays = (apex, left, right, rav)
+        return cls(lambda: arrays, goal_angle, half_angle, chosen, fallback)
+
+    @cached_property
+    def _drawn(self) -> Picture:
+        return self.picture()
+
+    @property
+    def apex(self) -> np.ndarray:
+        return self._drawn[0]
+
+    @property
+    def left(self) -> np.ndarray:
+        return self._drawn[1]
+
+    @property
+    def right(self) -> np.ndarray:
+        return self._drawn[2]
+
+    @property
+    def rav(self) -> np.ndarray:
+        return self._drawn[3]
 
 
 @dataclass(frozen=True)

@@ -244,7 +244,7 @@ class DWA:
         )
         edges = cones.edge_directions()
         to_goal = obs.goal - obs.position
-        diag = VODiagnostics(
+        diag = VODiagnostics.of(
             apex=cones.apex,
             left=edges[:, 0],
             right=edges[:, 1],

@@ -22,12 +22,16 @@ MVVO -> IAPF ("escaped") once all of
 4. after a trap: the robot is at least ``leave_distance`` from the point where
    it was trapped and that much closer to the goal than it was there (a robot
    that has only side-stepped the trap would fall back into it).
-1 and 4 are the hysteresis that keeps the mode from chattering.
+1 and 4 are the hysteresis that keeps the mode from chattering. Tests 2 and
+3, and MVVO itself, run on the backend ``VOConfig.backend`` names
+(``UnionTests``).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from functools import cached_property
+from types import ModuleType
 from typing import ClassVar
 
 import numpy as np
@@ -36,18 +40,22 @@ from research import velocity_obstacle as vo
 from research.config import GainsConfig, HybridConfig, StuckConfig, VOConfig
 from research.geometry import unit
 from research.planners.apf import field_step
-from research.planners.base import Diagnostics, Forces, Observation
-from research.planners.velocity_obstacle import choose_velocity, observation_cones
+from research.planners.base import Diagnostics, Observation
+from research.planners.velocity_obstacle import choose_velocity, compiled_backend, observation_cones
 from research.stuck import StuckDetector, StuckState
 
 ESCAPED = "escaped"
 COLLISION_RISK = "collision_risk"
 
 
+def goal_velocity(obs: Observation) -> np.ndarray:
+    """max_speed * unit(p_G - p_R) (2,) [m/s]: full speed straight at the goal."""
+    return obs.max_speed * unit(obs.goal - obs.position)
+
+
 def goal_direction_is_safe(obs: Observation, cones: "vo.Cones") -> bool:
-    """The velocity max_speed * unit(p_G - p_R) is outside the VO union (eq. 3)."""
-    v = obs.max_speed * unit(obs.goal - obs.position)
-    return not bool(vo.in_union(v[None, :], cones)[0])
+    """The goal velocity is outside the VO union (eq. 3)."""
+    return not bool(vo.in_union(goal_velocity(obs)[None, :], cones)[0])
 
 
 def collides_within(command: np.ndarray, cones: "vo.Cones", horizon: float) -> bool:
@@ -55,6 +63,42 @@ def collides_within(command: np.ndarray, cones: "vo.Cones", horizon: float) -> b
     if horizon <= 0.0 or cones.n == 0:
         return False
     return bool(vo.time_to_collision(command[None, :], cones)[0] < horizon)
+
+
+@dataclass(frozen=True)
+class UnionTests:
+    """The switching rules' questions about one observation's VO union, on
+    the backend of ``cfg``. ``compiled``: research.vo_compiled, which answers
+    from the raw obstacle arrays and builds no cones; None: the reference,
+    whose cones are built on first need and shared with the MV decision."""
+
+    obs: Observation
+    cfg: VOConfig
+    compiled: ModuleType | None
+
+    @cached_property
+    def cones(self) -> "vo.Cones | None":
+        """The reference's cones; None with the compiled backend (MV then
+        draws its own picture, when read)."""
+        return observation_cones(self.obs, self.cfg) if self.compiled is None else None
+
+    def _raw(self) -> tuple:
+        o = self.obs
+        return o.position, o.radius, o.obstacle_centers, o.obstacle_radii, o.obstacle_velocities
+
+    def collides_within(self, command: np.ndarray, horizon: float) -> bool:
+        """Holding ``command`` would enter an inflated obstacle within ``horizon`` [s]."""
+        if horizon <= 0.0:
+            return False
+        if self.compiled is None:
+            return collides_within(command, self.cones, horizon)
+        return self.compiled.time_to_collision(command, *self._raw(), self.cfg.margin) < horizon
+
+    def goal_direction_is_safe(self) -> bool:
+        """The goal velocity is outside the VO union (eq. 3)."""
+        if self.compiled is None:
+            return goal_direction_is_safe(self.obs, self.cones)
+        return not self.compiled.in_union(goal_velocity(self.obs), *self._raw(), self.cfg.margin, self.cfg.horizon)
 
 
 @dataclass(frozen=True)
@@ -76,27 +120,29 @@ class IAPFMVVO:
     modes: ClassVar[tuple[str, ...]] = ("iapf", "mvvo")
     can_escape: ClassVar[bool] = True
 
+    def __post_init__(self) -> None:
+        compiled_backend(self.vo_cfg)  # a wrong backend, or numba missing, stops before the episode
+
     def reset(self, obs: Observation, rng: np.random.Generator) -> HybridState:
         return HybridState("iapf", StuckDetector(self.stuck_cfg, obs.dt).reset(obs.position), None, 0.0)
 
-    def _mvvo(self, obs: Observation, state: HybridState, event: str | None, cones: "vo.Cones | None"):
-        command, picture = choose_velocity(obs, self.vo_cfg, "mv", cones)
+    def _mvvo(self, obs: Observation, state: HybridState, event: str | None, union: UnionTests):
+        command, picture = choose_velocity(obs, self.vo_cfg, "mv", union.cones)
         return command, state, Diagnostics("mvvo", command, vo=picture, event=event)
 
     def step(self, obs: Observation, state: HybridState):
         detector = StuckDetector(self.stuck_cfg, obs.dt)
-        horizon = self.hybrid.safety_horizon
         command, forces = field_step(obs, self.gains)
-        cones = observation_cones(obs, self.vo_cfg) if (horizon > 0.0 or state.mode == "mvvo") else None
-        risky = cones is not None and collides_within(command, cones, horizon)
+        union = UnionTests(obs, self.vo_cfg, compiled_backend(self.vo_cfg))
+        risky = union.collides_within(command, self.hybrid.safety_horizon)
 
         if state.mode == "iapf":
             stuck, reason = detector.update(state.stuck, obs.position)
             if reason is not None:
                 distance = float(np.hypot(*(obs.goal - obs.position)))
-                return self._mvvo(obs, HybridState("mvvo", stuck, obs.position, obs.time, distance), reason, cones)
+                return self._mvvo(obs, HybridState("mvvo", stuck, obs.position, obs.time, distance), reason, union)
             if risky:
-                return self._mvvo(obs, HybridState("mvvo", stuck, None, obs.time), COLLISION_RISK, cones)
+                return self._mvvo(obs, HybridState("mvvo", stuck, None, obs.time), COLLISION_RISK, union)
             return command, replace(state, stuck=stuck), Diagnostics("iapf", command, forces=forces)
 
         leave = self.hybrid.leave_distance
@@ -108,8 +154,8 @@ class IAPFMVVO:
             obs.time - state.mvvo_since >= self.hybrid.min_dwell
             and not risky
             and past_trap
-            and goal_direction_is_safe(obs, cones)
+            and union.goal_direction_is_safe()
         ):
             back = HybridState("iapf", detector.reset(obs.position), None, 0.0)
             return command, back, Diagnostics("iapf", command, forces=forces, event=ESCAPED)
-        return self._mvvo(obs, state, None, cones)
+        return self._mvvo(obs, state, None, union)

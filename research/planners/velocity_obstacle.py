@@ -3,20 +3,54 @@
 Reference: P. Fiorini and Z. Shiller, "Motion planning in dynamic environments
 using velocity obstacles", IJRR 1998; the paper, section 2. The geometry
 (eq. 1-4) lives in ``research.velocity_obstacle``; this module turns it into
-planners and into the velocity-space diagnostics of the log.
+planners and into the velocity-space diagnostics of the log. MV runs on the
+backend ``VOConfig.backend`` names: that reference, or the same decision
+compiled (``research.vo_compiled``, imported only when asked for); the
+diagnostics are drawn by the reference, and only when read.
 """
 
 from __future__ import annotations
 
+import functools
+import importlib.util
 import math
 from dataclasses import dataclass
+from types import ModuleType
 from typing import ClassVar
 
 import numpy as np
 
 from research import velocity_obstacle as vo
-from research.config import VOConfig
-from research.planners.base import Diagnostics, Observation, VODiagnostics
+from research.config import ConfigError, VOConfig, check_vo_backend
+from research.planners.base import Diagnostics, Observation, Picture, VODiagnostics
+
+NUMBA_HINT = (
+    "planner.vo.backend 'numba' needs numba, which is not installed: pip install numba "
+    "(or run with planner.vo.backend=numpy)"
+)
+
+
+@functools.cache
+def _load_compiled() -> ModuleType | None:
+    """research.vo_compiled, or None when numba is not installed. Imported
+    here only, so runs that never reach an MV decision never import numba."""
+    if importlib.util.find_spec("numba") is None:
+        return None
+    from research import vo_compiled
+
+    return vo_compiled
+
+
+def compiled_backend(cfg: VOConfig) -> ModuleType | None:
+    """The module that runs MV for ``cfg.backend``: research.vo_compiled, or
+    None for the numpy reference; "auto" is numba when installed."""
+    check_vo_backend(cfg)
+    if cfg.backend == "numpy":
+        return None
+    compiled = _load_compiled()
+    if compiled is None and cfg.backend == "numba":
+        raise ConfigError(NUMBA_HINT)
+    return compiled
 
 
 def observation_cones(obs: Observation, cfg: VOConfig) -> "vo.Cones":
@@ -27,40 +61,50 @@ def observation_cones(obs: Observation, cfg: VOConfig) -> "vo.Cones":
     )
 
 
-def choose_velocity(
-    obs: Observation, cfg: VOConfig, strategy: str, cones: "vo.Cones | None" = None
-) -> tuple[np.ndarray, VODiagnostics]:
-    """One VO decision with the given strategy ("tg" or "mv") and its picture.
-    ``cones``: this observation's cones, if the caller has built them already."""
+def velocity_picture(obs: Observation, cfg: VOConfig, cones: "vo.Cones | None" = None) -> Picture:
+    """The cones (apex, left and right edge directions) and the sampled RAV
+    (eq. 4) of one observation, as the log draws them, by the reference."""
     if cones is None:
         cones = observation_cones(obs, cfg)
-    args = (obs.position, obs.goal, obs.velocity, obs.max_speed, obs.max_accel, obs.dt, cones)
-    if strategy == "tg":
-        choice = vo.to_goal(*args, n_headings=cfg.n_headings, n_speeds=cfg.n_speeds)
-    elif strategy == "mv":
-        choice = vo.max_velocity(
-            *args, half_angle=cfg.half_angle, widen_step=cfg.widen_step, accept_stop=cfg.accept_stop,
-            n_headings=cfg.n_headings, n_speeds=cfg.n_speeds,
-        )
-    else:
-        raise ValueError(f"VO strategy must be 'tg' or 'mv', got {strategy!r}")
     samples = vo.reachable_velocity_samples(
         obs.velocity, obs.max_speed, obs.max_accel, obs.dt, n_headings=cfg.n_headings, n_speeds=cfg.n_speeds
     )
+    edges = cones.edge_directions()
+    return cones.apex, edges[:, 0], edges[:, 1], vo.rav_samples(samples, cones)
+
+
+def choose_velocity(
+    obs: Observation, cfg: VOConfig, strategy: str, cones: "vo.Cones | None" = None
+) -> tuple[np.ndarray, VODiagnostics]:
+    """One VO decision with the given strategy ("tg" or "mv") and its picture
+    (drawn when read). ``cones``: this observation's cones, if the caller has
+    built them already."""
+    compiled = compiled_backend(cfg) if strategy == "mv" else None
+    if compiled is not None:
+        velocity, fallback, half_angle = compiled.max_velocity(
+            obs.position, obs.goal, obs.velocity, obs.max_speed, obs.max_accel, obs.dt, obs.radius,
+            obs.obstacle_centers, obs.obstacle_radii, obs.obstacle_velocities,
+            horizon=cfg.horizon, margin=cfg.margin, half_angle=cfg.half_angle, widen_step=cfg.widen_step,
+            accept_stop=cfg.accept_stop, n_headings=cfg.n_headings, n_speeds=cfg.n_speeds,
+        )
+    else:
+        if cones is None:
+            cones = observation_cones(obs, cfg)
+        args = (obs.position, obs.goal, obs.velocity, obs.max_speed, obs.max_accel, obs.dt, cones)
+        if strategy == "tg":
+            choice = vo.to_goal(*args, n_headings=cfg.n_headings, n_speeds=cfg.n_speeds)
+        elif strategy == "mv":
+            choice = vo.max_velocity(
+                *args, half_angle=cfg.half_angle, widen_step=cfg.widen_step, accept_stop=cfg.accept_stop,
+                n_headings=cfg.n_headings, n_speeds=cfg.n_speeds,
+            )
+        else:
+            raise ValueError(f"VO strategy must be 'tg' or 'mv', got {strategy!r}")
+        velocity, fallback, half_angle = choice.velocity, choice.fallback, float(choice.half_angle_used)
     to_goal = obs.goal - obs.position
     goal_angle = math.atan2(to_goal[1], to_goal[0]) if np.any(to_goal) else 0.0
-    edges = cones.edge_directions()
-    diag = VODiagnostics(
-        apex=cones.apex,
-        left=edges[:, 0],
-        right=edges[:, 1],
-        rav=vo.rav_samples(samples, cones),
-        goal_angle=goal_angle,
-        half_angle=float(choice.half_angle_used),
-        chosen=choice.velocity,
-        fallback=choice.fallback,
-    )
-    return choice.velocity, diag
+    picture = functools.partial(velocity_picture, obs, cfg, cones)
+    return velocity, VODiagnostics(picture, goal_angle, half_angle, velocity, fallback)
 
 
 @dataclass(frozen=True)
@@ -70,6 +114,13 @@ class VOPlanner:
     cfg: VOConfig
     strategy: str  # "tg" or "mv"
     can_escape: ClassVar[bool] = False
+
+    def __post_init__(self) -> None:
+        # A wrong backend, or numba missing for MV, stops before the episode.
+        if self.strategy == "mv":
+            compiled_backend(self.cfg)
+        else:
+            check_vo_backend(self.cfg)
 
     @property
     def name(self) -> str:  # type: ignore[override]
