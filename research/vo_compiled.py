@@ -39,8 +39,8 @@ velocities agree to a few ulps, not bit for bit.
 
 numba is imported by this module only; ``research.planners`` imports it when
 a VO planner runs with ``vo.backend`` "numba" (or "auto" with numba
-installed). The first call in a fresh checkout compiles (about 10-20 s, see
-the bench); the result is cached on disk next to this file (numba
+installed). The first call in a fresh checkout compiles (about 35 s on the
+project's machine, see the bench); the result is cached on disk next to this file (numba
 ``cache=True``) and later processes load it in well under a second.
 """
 
@@ -966,9 +966,10 @@ def _accepted(ok, x, y, accept_stop):
 
 
 @njit(cache=True)
-def _max_velocity(px, py, gx_, gy_, vcx, vcy, max_speed, max_accel, dt, robot_radius, centers, radii,
-                  velocities, horizon, margin, half_angle, widen_step, accept_stop, n_headings, n_speeds):
+def _max_velocity(p, g, vc, max_speed, max_accel, dt, robot_radius, centers, radii, velocities, horizon, margin,
+                  half_angle, widen_step, accept_stop, n_headings, n_speeds):
     """The whole MV decision; returns (vx, vy, fallback code, half-angle used)."""
+    px, py, gx_, gy_, vcx, vcy = p[0], p[1], g[0], g[1], vc[0], vc[1]
     rv = _make_rv(vcx, vcy, max_speed, max_accel * dt)
     alpha = min(half_angle, _PI)
     # Goal direction, or v_current's at the goal, or +x.
@@ -1080,12 +1081,24 @@ def _in_union(vx, vy, px, py, robot_radius, centers, radii, velocities, margin, 
 
 
 def _obstacles(centers, radii, velocities) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    c = np.ascontiguousarray(centers, dtype=float).reshape(-1, 2)
-    r = np.ascontiguousarray(radii, dtype=float).reshape(-1)
-    u = np.ascontiguousarray(velocities, dtype=float).reshape(-1, 2)
-    if not (c.shape[0] == r.shape[0] == u.shape[0]):
+    """float arrays (N, 2), (N,), (N, 2); the observation's own when they are
+    (no copy), checked to agree in N."""
+    c, r, u = np.asarray(centers, dtype=float), np.asarray(radii, dtype=float), np.asarray(velocities, dtype=float)
+    if c.ndim != 2 or u.ndim != 2 or r.ndim != 1:
+        c, r, u = c.reshape(-1, 2), r.reshape(-1), u.reshape(-1, 2)
+    if not (c.shape[0] == r.shape[0] == u.shape[0]) or c.shape[1] != 2 or u.shape[1] != 2:
         raise ValueError(f"centers {c.shape}, radii {r.shape}, velocities {u.shape} disagree")
+    # One compiled specialisation: C-contiguous float64 (a copy only if not).
+    if not (c.flags.c_contiguous and r.flags.c_contiguous and u.flags.c_contiguous):
+        c, r, u = np.ascontiguousarray(c), np.ascontiguousarray(r), np.ascontiguousarray(u)
     return c, r, u
+
+
+def _vec(x) -> np.ndarray:
+    a = np.asarray(x, dtype=float)
+    if a.shape != (2,):
+        raise ValueError(f"expected a 2-vector, got shape {a.shape}")
+    return a if a.flags.c_contiguous else np.ascontiguousarray(a)
 
 
 def max_velocity(
@@ -1106,24 +1119,23 @@ def max_velocity(
         )
     c, r, u = _obstacles(centers, radii, velocities)
     vx, vy, code, used = _max_velocity(
-        float(position[0]), float(position[1]), float(goal[0]), float(goal[1]),
-        float(v_current[0]), float(v_current[1]), float(max_speed), float(max_accel), float(dt),
+        _vec(position), _vec(goal), _vec(v_current), float(max_speed), float(max_accel), float(dt),
         float(robot_radius), c, r, u, float(horizon), float(margin), float(half_angle), float(widen_step),
         bool(accept_stop), int(n_headings), int(n_speeds),
     )
-    return np.array([vx, vy]), FALLBACKS[code], float(used)
+    return np.array([vx, vy]), FALLBACKS[code], used
 
 
 def time_to_collision(v, position, robot_radius: float, centers, radii, velocities, margin: float) -> float:
     """Earliest time [s] holding velocity ``v`` (2,) enters an inflated disc;
     inf if never (the reference's ``time_to_collision`` of one velocity)."""
     c, r, u = _obstacles(centers, radii, velocities)
-    return float(_min_collision_time(float(v[0]), float(v[1]), float(position[0]), float(position[1]),
-                                     float(robot_radius), c, r, u, float(margin)))
+    v, p = _vec(v), _vec(position)
+    return _min_collision_time(v[0], v[1], p[0], p[1], float(robot_radius), c, r, u, float(margin))
 
 
 def in_union(v, position, robot_radius: float, centers, radii, velocities, margin: float, horizon: float) -> bool:
     """Velocity ``v`` (2,) lies in the dangerous region (Eq. 3)."""
     c, r, u = _obstacles(centers, radii, velocities)
-    return bool(_in_union(float(v[0]), float(v[1]), float(position[0]), float(position[1]), float(robot_radius),
-                          c, r, u, float(margin), float(horizon)))
+    v, p = _vec(v), _vec(position)
+    return _in_union(v[0], v[1], p[0], p[1], float(robot_radius), c, r, u, float(margin), float(horizon))

@@ -101,8 +101,8 @@ def choose_velocity(
         else:
             raise ValueError(f"VO strategy must be 'tg' or 'mv', got {strategy!r}")
         velocity, fallback, half_angle = choice.velocity, choice.fallback, float(choice.half_angle_used)
-    to_goal = obs.goal - obs.position
-    goal_angle = math.atan2(to_goal[1], to_goal[0]) if np.any(to_goal) else 0.0
+    tx, ty = (obs.goal - obs.position).tolist()
+    goal_angle = math.atan2(ty, tx) if (tx != 0.0 or ty != 0.0) else 0.0
     picture = functools.partial(velocity_picture, obs, cfg, cones)
     return velocity, VODiagnostics(picture, goal_angle, half_angle, velocity, fallback)
 
