@@ -169,26 +169,33 @@ def _nudged(vb, nv, delta, along):
 
 
 @njit(cache=True)
+def _cone_row(out, px, py, robot_radius, cx, cy, radius, ux, uy, margin):
+    """Writes the cone of one obstacle (Eq. 1-2) into ``out`` (12,): 0-1 apex
+    u_i, 2-3 axis, 4 half-angle, 5 |c_i - p|, 6 R_i, 7-8 c_i - p,
+    9-10 x0 = p - c_i, 11 gap = |x0|^2 - R_i^2."""
+    inflated = radius + robot_radius + margin
+    rx, ry = cx - px, cy - py
+    d = math.hypot(rx, ry)
+    if d > 0.0:
+        ax, ay, ratio = rx / d, ry / d, inflated / d
+    else:
+        ax, ay, ratio = 1.0, 0.0, inflated
+    ratio = min(max(ratio, 0.0), 1.0)
+    out[0], out[1], out[2], out[3] = ux, uy, ax, ay
+    out[4] = math.asin(ratio) if d > inflated else _PI / 2
+    out[5], out[6], out[7], out[8] = d, inflated, rx, ry
+    out[9], out[10] = -rx, -ry
+    out[11] = (d - inflated) * (d + inflated)
+
+
+@njit(cache=True)
 def _cones(px, py, robot_radius, centers, radii, velocities, margin):
-    """(N, 12) per obstacle: 0-1 apex u_i, 2-3 axis, 4 half-angle, 5 |c_i - p|,
-    6 R_i, 7-8 c_i - p, 9-10 x0 = p - c_i, 11 gap = |x0|^2 - R_i^2 (Eq. 1-2)."""
+    """(N, 12) cone rows (``_cone_row``) of every obstacle."""
     n = centers.shape[0]
     out = np.empty((n, 12))
     for i in range(n):
-        inflated = radii[i] + robot_radius + margin
-        rx, ry = centers[i, 0] - px, centers[i, 1] - py
-        d = math.hypot(rx, ry)
-        if d > 0.0:
-            ax, ay, ratio = rx / d, ry / d, inflated / d
-        else:
-            ax, ay, ratio = 1.0, 0.0, inflated
-        ratio = min(max(ratio, 0.0), 1.0)
-        out[i, 0], out[i, 1] = velocities[i, 0], velocities[i, 1]
-        out[i, 2], out[i, 3] = ax, ay
-        out[i, 4] = math.asin(ratio) if d > inflated else _PI / 2
-        out[i, 5], out[i, 6], out[i, 7], out[i, 8] = d, inflated, rx, ry
-        out[i, 9], out[i, 10] = -rx, -ry
-        out[i, 11] = (d - inflated) * (d + inflated)
+        _cone_row(out[i], px, py, robot_radius, centers[i, 0], centers[i, 1], radii[i], velocities[i, 0],
+                  velocities[i, 1], margin)
     return out
 
 
@@ -258,27 +265,24 @@ def _cone_meets_disc(c, cx, cy, radius, horizon, use_horizon):
 
 
 @njit(cache=True)
-def _disc_inside_some_cone(cones, cx, cy, radius, margin, horizon):
-    """The reference's ``_disc_inside_some_cone``: one VO_i holds the whole disc."""
-    for i in range(cones.shape[0]):
-        c = cones[i]
-        d, rad = c[5], c[6]
-        inside = d <= rad
-        truncated = math.isfinite(horizon) and not inside
-        wx, wy = cx - c[0], cy - c[1]
-        b = c[9] * wx + c[10] * wy
-        if not (d * d > 0.0 and rad > 0.0 and not truncated and b < 0.0):
-            continue
-        if inside:
-            depth = -b / (d if d > 0.0 else 1.0)
-        else:
-            cr = abs(c[9] * wy - c[10] * wx)
-            gap = max((d - rad) * (d + rad), 0.0)
-            d2 = d * d
-            depth = (rad * -b - math.sqrt(gap) * cr) / (d2 if d2 > 0.0 else 1.0)
-        if depth >= radius + margin:
-            return True
-    return False
+def _disc_inside_cone(c, cx, cy, radius, margin, horizon):
+    """The reference's ``_disc_inside_some_cone`` for one cone row: VO_i
+    holds the whole disc."""
+    d, rad = c[5], c[6]
+    inside = d <= rad
+    truncated = math.isfinite(horizon) and not inside
+    wx, wy = cx - c[0], cy - c[1]
+    b = c[9] * wx + c[10] * wy
+    if not (d * d > 0.0 and rad > 0.0 and not truncated and b < 0.0):
+        return False
+    if inside:
+        depth = -b / (d if d > 0.0 else 1.0)
+    else:
+        cr = abs(c[9] * wy - c[10] * wx)
+        gap = max((d - rad) * (d + rad), 0.0)
+        d2 = d * d
+        depth = (rad * -b - math.sqrt(gap) * cr) / (d2 if d2 > 0.0 else 1.0)
+    return depth >= radius + margin
 
 
 @njit(cache=True)
@@ -983,24 +987,37 @@ def _max_velocity(p, g, vc, max_speed, max_accel, dt, robot_radius, centers, rad
     sx, sy = _stop_velocity(rv)
     if math.sqrt(sx * sx + sy * sy) > rv[0] + rv[4]:
         return sx, sy, _STOP, _PI
-    cones = _cones(px, py, robot_radius, centers, radii, velocities, margin)
     if rv[3] <= rv[0]:
         bcx, bcy, brad = rv[1], rv[2], rv[3]
     else:
         bcx, bcy, brad = 0.0, 0.0, rv[0]
-    n = cones.shape[0]
-    keep = np.zeros(n, dtype=np.bool_)
-    keep_ttc = np.zeros(n, dtype=np.bool_)
+    # One pass over the obstacles: only the cones that can meet RV are kept
+    # (for membership; without the horizon, for collision times), so nothing
+    # of size N is allocated.
     finite = math.isfinite(horizon)
-    for i in range(n):
-        keep_ttc[i] = _cone_meets_disc(cones[i], bcx, bcy, brad, horizon, False)
+    row = np.empty(12)
+    cd, cd_ttc = np.empty((16, 12)), np.empty((16, 12))
+    m = mt = 0
+    blocked = False
+    for i in range(centers.shape[0]):
+        _cone_row(row, px, py, robot_radius, centers[i, 0], centers[i, 1], radii[i], velocities[i, 0],
+                  velocities[i, 1], margin)
+        blocked = blocked or _disc_inside_cone(row, bcx, bcy, brad, 1e-9 * rv[5], horizon)
+        if not _cone_meets_disc(row, bcx, bcy, brad, horizon, False):
+            continue
+        cd_ttc = _room(cd_ttc, mt, 1)
+        cd_ttc[mt] = row
+        mt += 1
         # The horizon can only drop cones (and does nothing when infinite).
-        keep[i] = keep_ttc[i] and (not finite or _cone_meets_disc(cones[i], bcx, bcy, brad, horizon, True))
-    cd, cd_ttc = cones[keep], cones[keep_ttc]
+        if not finite or _cone_meets_disc(row, bcx, bcy, brad, horizon, True):
+            cd = _room(cd, m, 1)
+            cd[m] = row
+            m += 1
+    cd, cd_ttc = cd[:m], cd_ttc[:mt]
     delta = _NUDGE * rv[5]
     tol = 10.0 * delta
     lens = _lens_candidates(rv, gx, gy, delta, tol)
-    if _disc_inside_some_cone(cones, bcx, bcy, brad, 1e-9 * rv[5], horizon):
+    if blocked:
         vx, vy, code = _fallback(rv, lens, cd_ttc, gx, gy, n_headings, n_speeds)
         return vx, vy, code, _PI
     lines, circles = _curves(cd, horizon)
