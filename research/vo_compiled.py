@@ -189,17 +189,6 @@ def _cone_row(out, px, py, robot_radius, cx, cy, radius, ux, uy, margin):
 
 
 @njit(cache=True)
-def _cones(px, py, robot_radius, centers, radii, velocities, margin):
-    """(N, 12) cone rows (``_cone_row``) of every obstacle."""
-    n = centers.shape[0]
-    out = np.empty((n, 12))
-    for i in range(n):
-        _cone_row(out[i], px, py, robot_radius, centers[i, 0], centers[i, 1], radii[i], velocities[i, 0],
-                  velocities[i, 1], margin)
-    return out
-
-
-@njit(cache=True)
 def _entry_time(wx, wy, x0x, x0y, radius, gap):
     """Earliest t >= 0 with |x0 + t w| < R: the reference's ``entry_times``."""
     b = x0x * wx + x0y * wy
