@@ -28,6 +28,7 @@ not hidden.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -482,3 +483,46 @@ def test_bad_input_raises(changes):
     assert bad_input_call() is not None  # the unchanged call is valid
     with pytest.raises(ValueError):
         bad_input_call(**changes)
+
+
+# --------------------------------------------------------------------------
+# IAPF-MVVO's compiled field (research.apf_compiled) against the numpy one
+# --------------------------------------------------------------------------
+
+
+def _field_cases():
+    from research.config import GainsConfig
+    from research.perf_scenes import scene
+
+    rng = np.random.default_rng(7)
+    cases = []
+    for n, moving in ((0, False), (2, False), (100, True), (1000, False)):
+        obs, _ = scene(n, moving, seed=3)
+        cases.append((f"perf scene n={n}", obs, GainsConfig()))
+    base, _ = scene(40, False, seed=5)
+    # walls: runs of discs sharing a group id, the nearest of each repels
+    groups = np.repeat(np.arange(10), 4)
+    walled = dataclasses.replace(base, obstacle_groups=groups)
+    cases.append(("walls of 4 discs", walled, GainsConfig()))
+    cases.append(("eq13, eta 2, cutoff 1.5 m", walled,
+                  GainsConfig(attraction="eq13", d_goal=1.5, eta=2.0, repulsion_cutoff=1.5, repulsion_length=0.7)))
+    at_goal = dataclasses.replace(base, goal=base.position.copy())
+    cases.append(("at the goal", at_goal, GainsConfig()))
+    cases.append(("unit velocity mode", base, GainsConfig(velocity_mode="unit")))
+    for k in range(5):
+        cases.append((f"random {k}", dataclasses.replace(base, position=rng.uniform(-3, 3, 2)), GainsConfig(xi=rng.uniform(0.2, 2))))
+    return cases
+
+
+@pytest.mark.parametrize("label, obs, gains", _field_cases(), ids=lambda x: x if isinstance(x, str) else "")
+def test_compiled_iapf_field_equals_the_numpy_field(label, obs, gains):
+    from research import apf_compiled
+    from research.planners.apf import field_step
+
+    ref_cmd, ref = field_step(obs, gains)
+    cmd, got = apf_compiled.field_step(obs, gains)
+    scale = max(1.0, float(np.abs(ref.repulsive).max()))
+    # same formulas and order of summation; exp from another libm: a few ulps
+    np.testing.assert_allclose(got.attractive, ref.attractive, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(got.repulsive, ref.repulsive, rtol=0, atol=1e-13 * scale)
+    np.testing.assert_allclose(cmd, ref_cmd, rtol=0, atol=1e-13)

@@ -23,8 +23,9 @@ MVVO -> IAPF ("escaped") once all of
    it was trapped and that much closer to the goal than it was there (a robot
    that has only side-stepped the trap would fall back into it).
 1 and 4 are the hysteresis that keeps the mode from chattering. Tests 2 and
-3, and MVVO itself, run on the backend ``VOConfig.backend`` names
-(``UnionTests``).
+3, MVVO itself and IAPF's force (eq. 13/14 + 15) run on the backend
+``VOConfig.backend`` names (``UnionTests``; research.apf_compiled for the
+force on numba). The ``iapf`` planner always uses the numpy field.
 """
 
 from __future__ import annotations
@@ -101,6 +102,14 @@ class UnionTests:
         return not self.compiled.in_union(goal_velocity(self.obs), *self._raw(), self.cfg.margin, self.cfg.horizon)
 
 
+def compiled_field_step(obs: Observation, gains: GainsConfig):
+    """IAPF's command and forces by research.apf_compiled (the compiled
+    backend's field; imported on first use, like research.vo_compiled)."""
+    from research import apf_compiled
+
+    return apf_compiled.field_step(obs, gains)
+
+
 @dataclass(frozen=True)
 class HybridState:
     mode: str
@@ -132,8 +141,8 @@ class IAPFMVVO:
 
     def step(self, obs: Observation, state: HybridState):
         detector = StuckDetector(self.stuck_cfg, obs.dt)
-        command, forces = field_step(obs, self.gains)
         union = UnionTests(obs, self.vo_cfg, compiled_backend(self.vo_cfg))
+        command, forces = field_step(obs, self.gains) if union.compiled is None else compiled_field_step(obs, self.gains)
         risky = union.collides_within(command, self.hybrid.safety_horizon)
 
         if state.mode == "iapf":

@@ -1,0 +1,89 @@
+"""The Improved APF force at the robot (section 3.3: eq. 13 or 14, plus eq. 15)
+compiled with numba, for IAPF-MVVO on the compiled backend.
+
+``research.planners.apf._iapf_at_robot`` is the reference (numpy, and the one
+the ``iapf`` planner always uses). IAPF-MVVO needs IAPF's command at every
+step, in MVVO mode too (its switching rules test it), and there the numpy
+field is a third of the step at N = 100 (about 12 us of small-array calls);
+compiled it is one call of about 1 us. Same formulas, same order of the sum
+over obstacles (one disc per group: the nearest, the first of equal ones);
+``exp`` comes from LLVM's libm instead of numpy's, so forces agree to a few
+ulps, not bit for bit (tests/test_vo_compiled.py compares them).
+
+Imported only by research.planners.hybrid when ``vo.backend`` resolves to
+numba; compiled on first use and cached on disk like research.vo_compiled.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from research.config import GainsConfig
+from research.planners.apf import _command
+from research.planners.base import Forces, Observation
+
+
+@njit(cache=True)
+def _iapf_at_robot(px, py, qx, qy, centers, radii, groups, robot_radius, xi, eta, eq14, d_goal, length,
+                   cutoff):
+    """(F_att x, y, F_rep x, y) [field units] at the robot (px, py), goal
+    (qx, qy); ``cutoff`` inf for none."""
+    gx, gy = px - qx, py - qy
+    n = math.sqrt(gx * gx + gy * gy)
+    if eq14:  # eq. 14: magnitude xi towards the goal; zero at the goal
+        if n > 0.0:
+            ax, ay = -xi * (gx / n), -xi * (gy / n)
+        else:
+            ax, ay = -xi * 0.0, -xi * 0.0
+    else:  # eq. 13: linear inside the circle of radius d_goal, conic outside
+        scale = 1.0 if n <= d_goal else d_goal / (n if n > 0.0 else 1.0)
+        ax, ay = -xi * gx * scale, -xi * gy * scale
+    rx = ry = 0.0
+    m = centers.shape[0]
+    i = 0
+    while i < m:
+        # The run of discs of one group (a wall): only its nearest repels.
+        best, dbest = i, math.inf
+        j = i
+        while j < m and groups[j] == groups[i]:
+            dx, dy = px - centers[j, 0], py - centers[j, 1]
+            d = math.sqrt(dx * dx + dy * dy) - radii[j] - robot_radius
+            if d < dbest:
+                best, dbest = j, d
+            j += 1
+        dx, dy = px - centers[best, 0], py - centers[best, 1]
+        dist = math.sqrt(dx * dx + dy * dy)
+        d = dist - radii[best] - robot_radius
+        mag = math.exp(d / -length)  # eq. 15
+        if eta != 1.0:
+            mag = eta * mag
+        if not d <= cutoff:
+            mag = 0.0
+        safe = dist + (1.0 if dist == 0.0 else 0.0)
+        rx += (dx / safe) * mag
+        ry += (dy / safe) * mag
+        i = j
+    return ax, ay, rx, ry
+
+
+def field_step(obs: Observation, gains: GainsConfig) -> tuple[np.ndarray, Forces]:
+    """``research.planners.apf.field_step`` for the IAPF forces (eq. 8: the
+    force at the robot and the velocity command it gives), compiled."""
+    if gains.attraction not in ("eq13", "eq14"):
+        raise ValueError(f"gains.attraction must be 'eq13' or 'eq14', got {gains.attraction!r}")
+    groups = obs.obstacle_groups
+    if groups is None or groups.shape[0] != obs.obstacle_centers.shape[0]:
+        groups = np.arange(obs.obstacle_centers.shape[0])
+    cutoff = math.inf if gains.repulsion_cutoff is None else float(gains.repulsion_cutoff)
+    p, q = obs.position, obs.goal
+    ax, ay, rx, ry = _iapf_at_robot(
+        float(p[0]), float(p[1]), float(q[0]), float(q[1]), np.asarray(obs.obstacle_centers, dtype=float),
+        np.asarray(obs.obstacle_radii, dtype=float), np.asarray(groups, dtype=np.int64), float(obs.radius),
+        float(gains.xi), float(gains.eta), gains.attraction == "eq14", float(gains.d_goal),
+        float(gains.repulsion_length), cutoff,
+    )
+    forces = Forces(attractive=np.array([ax, ay]), repulsive=np.array([rx, ry]))
+    return _command(ax + rx, ay + ry, obs.max_speed, gains), forces
