@@ -1145,3 +1145,50 @@ def in_union(v, position, robot_radius: float, centers, radii, velocities, margi
     c, r, u = _obstacles(centers, radii, velocities)
     v, p = _vec(v), _vec(position)
     return _in_union(v[0], v[1], p[0], p[1], float(robot_radius), c, r, u, float(margin), float(horizon))
+
+
+# --------------------------------------------------------------------------
+# The velocity-space picture of the log
+# --------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def _picture(px, py, vcx, vcy, max_speed, max_accel, dt, robot_radius, centers, radii, velocities, horizon,
+             margin, n_headings, n_speeds):
+    n = centers.shape[0]
+    apex, left, right = np.empty((n, 2)), np.empty((n, 2)), np.empty((n, 2))
+    cones = np.empty((n, 12))
+    for i in range(n):
+        c = cones[i]
+        _cone_row(c, px, py, robot_radius, centers[i, 0], centers[i, 1], radii[i], velocities[i, 0],
+                  velocities[i, 1], margin)
+        apex[i, 0], apex[i, 1] = c[0], c[1]
+        for e in range(2):
+            angle = c[4] if e == 0 else -c[4]
+            co, si = math.cos(angle), math.sin(angle)
+            out = left if e == 0 else right
+            out[i, 0], out[i, 1] = co * c[2] - si * c[3], si * c[2] + co * c[3]
+    rv = _make_rv(vcx, vcy, max_speed, max_accel * dt)
+    sx, sy = _stop_velocity(rv)
+    if math.sqrt(sx * sx + sy * sy) > rv[0] + rv[4]:
+        samples = np.empty((1, 2))
+        samples[0, 0], samples[0, 1] = sx, sy
+    else:
+        samples = _rv_samples(rv, n_headings, n_speeds)
+    keep = np.ones(samples.shape[0], dtype=np.bool_)
+    order = np.argsort(-cones[:, 4]) if n else np.empty(0, dtype=np.int64)
+    for k in range(samples.shape[0]):
+        keep[k] = _is_free(samples[k, 0], samples[k, 1], cones, order, horizon)
+    return apex, left, right, samples[keep]
+
+
+def picture(position, v_current, max_speed: float, max_accel: float, dt: float, robot_radius: float, centers,
+            radii, velocities, *, horizon: float, margin: float, n_headings: int, n_speeds: int):
+    """What research.planners.velocity_obstacle.velocity_picture draws with
+    the reference: every cone's apex and the unit directions of its two edges
+    (N, 2) each [m/s], and the RV samples (Eq. 4) outside the union, RAV
+    (K, 2) [m/s], in the order of ``reachable_velocity_samples``."""
+    c, r, u = _obstacles(centers, radii, velocities)
+    p, v = _vec(position), _vec(v_current)
+    return _picture(p[0], p[1], v[0], v[1], float(max_speed), float(max_accel), float(dt), float(robot_radius), c, r,
+                    u, float(horizon), float(margin), int(n_headings), int(n_speeds))

@@ -76,10 +76,12 @@ def test_picture_is_drawn_once_when_read_and_equals_the_eager_one(monkeypatch, s
     _, diag = choose_velocity(obs, cfg, strategy)
     assert calls == []  # deciding draws nothing
     apex, left, right, rav = eager_picture(obs, cfg)
-    np.testing.assert_array_equal(diag.rav, rav)
-    np.testing.assert_array_equal(diag.apex, apex)
-    np.testing.assert_array_equal(diag.left, left)
-    np.testing.assert_array_equal(diag.right, right)
+    # the numpy backend draws it exactly as before; the compiled one
+    # (research.vo_compiled.picture, another libm's cos/sin) to rounding
+    atol = 0.0 if backend == "numpy" else 1e-12
+    for got, want in ((diag.rav, rav), (diag.apex, apex), (diag.left, left), (diag.right, right)):
+        assert got.shape == want.shape
+        np.testing.assert_allclose(got, want, rtol=0.0, atol=atol)
     assert len(calls) == 1 and len(rav) > 0 and len(apex) == 40
 
 

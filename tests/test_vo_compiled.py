@@ -526,3 +526,32 @@ def test_compiled_iapf_field_equals_the_numpy_field(label, obs, gains):
     np.testing.assert_allclose(got.attractive, ref.attractive, rtol=0, atol=1e-15)
     np.testing.assert_allclose(got.repulsive, ref.repulsive, rtol=0, atol=1e-13 * scale)
     np.testing.assert_allclose(cmd, ref_cmd, rtol=0, atol=1e-13)
+
+
+@pytest.mark.parametrize("n, moving, horizon", [(0, False, math.inf), (3, True, math.inf), (100, False, math.inf),
+                                                (100, True, math.inf), (1000, True, 10.0), (1000, True, math.inf)])
+def test_compiled_picture_equals_the_reference_picture(n, moving, horizon):
+    obs, _ = ps.scene(n, moving, seed=2)
+    cfg = VOConfig(horizon=horizon)
+    cones = vo.velocity_obstacles(obs.position, obs.radius, obs.obstacle_centers, obs.obstacle_radii,
+                                  obs.obstacle_velocities, horizon=cfg.horizon, margin=cfg.margin)
+    samples = vo.reachable_velocity_samples(obs.velocity, obs.max_speed, obs.max_accel, obs.dt,
+                                            n_headings=cfg.n_headings, n_speeds=cfg.n_speeds)
+    edges = cones.edge_directions()
+    ref = (cones.apex, edges[:, 0], edges[:, 1], vo.rav_samples(samples, cones))
+    got = vo_compiled.picture(obs.position, obs.velocity, obs.max_speed, obs.max_accel, obs.dt, obs.radius,
+                              obs.obstacle_centers, obs.obstacle_radii, obs.obstacle_velocities, horizon=cfg.horizon,
+                              margin=cfg.margin, n_headings=cfg.n_headings, n_speeds=cfg.n_speeds)
+    if n >= 100:  # a crowd cuts samples (at N = 1000 all of them): the comparison can tell
+        assert ref[3].shape[0] < samples.shape[0]
+    for a, b in zip(got, ref):
+        assert a.shape == b.shape
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
+
+
+def test_compiled_picture_of_an_empty_rv_is_the_stop_velocity():
+    # faster than max_speed + max_accel * dt: RV is empty, the one sample is the hardest braking
+    v, p = np.array([1.0, 0.0]), np.zeros(2)
+    _, _, _, rav = vo_compiled.picture(p, v, 0.5, 1.0, 0.1, 0.2, np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2)),
+                                       horizon=math.inf, margin=0.0, n_headings=8, n_speeds=2)
+    np.testing.assert_allclose(rav, [[0.9, 0.0]], atol=1e-15)

@@ -63,7 +63,16 @@ def observation_cones(obs: Observation, cfg: VOConfig) -> "vo.Cones":
 
 def velocity_picture(obs: Observation, cfg: VOConfig, cones: "vo.Cones | None" = None) -> Picture:
     """The cones (apex, left and right edge directions) and the sampled RAV
-    (eq. 4) of one observation, as the log draws them, by the reference."""
+    (eq. 4) of one observation, as the log draws them: by the backend that
+    made the decision (research.vo_compiled.picture when the caller has no
+    cones and the backend is numba, else the reference)."""
+    compiled = compiled_backend(cfg) if cones is None else None
+    if compiled is not None:
+        return compiled.picture(
+            obs.position, obs.velocity, obs.max_speed, obs.max_accel, obs.dt, obs.radius, obs.obstacle_centers,
+            obs.obstacle_radii, obs.obstacle_velocities, horizon=cfg.horizon, margin=cfg.margin,
+            n_headings=cfg.n_headings, n_speeds=cfg.n_speeds,
+        )
     if cones is None:
         cones = observation_cones(obs, cfg)
     samples = vo.reachable_velocity_samples(
