@@ -254,6 +254,27 @@ def _cone_meets_disc(c, cx, cy, radius, horizon, use_horizon):
 
 
 @njit(cache=True)
+def _misses_disc(px, py, robot_radius, cx, cy, radius, ux, uy, margin, bcx, bcy, brad):
+    """True only when the cone of this obstacle certainly misses the disc
+    (bcx, bcy, brad), without trigonometry: the angle between b - u_i and the
+    axis exceeds half-angle + the disc's angular radius, tested on cosines
+    (cos(h + beta) from the sines R/d and brad/|b - u|) with a margin of 1e-4,
+    far above the slack of ``_cone_meets_disc``, which decides the rest. A
+    prefilter for the one pass over N obstacles."""
+    rad = radius + robot_radius + margin
+    rx, ry = cx - px, cy - py
+    d = math.hypot(rx, ry)
+    zx, zy = bcx - ux, bcy - uy
+    zn = math.sqrt(zx * zx + zy * zy)
+    if not (d > rad and zn > brad * (1.0 + 1e-4) + 1e-9):
+        return False  # inside the disc (a half-plane), or the apex near the disc: decided exactly
+    cos_angle = (zx * rx + zy * ry) / (zn * d)
+    ch, sh = math.sqrt((d - rad) * (d + rad)) / d, rad / d
+    cb, sb = math.sqrt((zn - brad) * (zn + brad)) / zn, brad / zn
+    return cos_angle < ch * cb - sh * sb - 1e-4
+
+
+@njit(cache=True)
 def _disc_inside_cone(c, cx, cy, radius, margin, horizon):
     """The reference's ``_disc_inside_some_cone`` for one cone row: VO_i
     holds the whole disc."""
@@ -989,6 +1010,9 @@ def _max_velocity(p, g, vc, max_speed, max_accel, dt, robot_radius, centers, rad
     m = mt = 0
     blocked = False
     for i in range(centers.shape[0]):
+        if _misses_disc(px, py, robot_radius, centers[i, 0], centers[i, 1], radii[i], velocities[i, 0],
+                        velocities[i, 1], margin, bcx, bcy, brad):
+            continue  # neither kept nor able to hold the whole disc
         _cone_row(row, px, py, robot_radius, centers[i, 0], centers[i, 1], radii[i], velocities[i, 0],
                   velocities[i, 1], margin)
         blocked = blocked or _disc_inside_cone(row, bcx, bcy, brad, 1e-9 * rv[5], horizon)
