@@ -46,17 +46,16 @@ def _iapf_at_robot(px, py, qx, qy, centers, radii, groups, robot_radius, xi, eta
     i = 0
     while i < m:
         # The run of discs of one group (a wall): only its nearest repels.
-        best, dbest = i, math.inf
-        j = i
-        while j < m and groups[j] == groups[i]:
-            dx, dy = px - centers[j, 0], py - centers[j, 1]
-            d = math.sqrt(dx * dx + dy * dy) - radii[j] - robot_radius
-            if d < dbest:
-                best, dbest = j, d
-            j += 1
-        dx, dy = px - centers[best, 0], py - centers[best, 1]
+        dx, dy = px - centers[i, 0], py - centers[i, 1]
         dist = math.sqrt(dx * dx + dy * dy)
-        d = dist - radii[best] - robot_radius
+        d = dist - radii[i] - robot_radius
+        j = i + 1
+        while j < m and groups[j] == groups[i]:
+            ex, ey = px - centers[j, 0], py - centers[j, 1]
+            e = math.sqrt(ex * ex + ey * ey)
+            if e - radii[j] - robot_radius < d:
+                dx, dy, dist, d = ex, ey, e, e - radii[j] - robot_radius
+            j += 1
         mag = math.exp(d / -length)  # eq. 15
         if eta != 1.0:
             mag = eta * mag

@@ -263,7 +263,7 @@ def _misses_disc(px, py, robot_radius, cx, cy, radius, ux, uy, margin, bcx, bcy,
     prefilter for the one pass over N obstacles."""
     rad = radius + robot_radius + margin
     rx, ry = cx - px, cy - py
-    d = math.hypot(rx, ry)
+    d = math.sqrt(rx * rx + ry * ry)  # not hypot: a prefilter with a margin far above its rounding
     zx, zy = bcx - ux, bcy - uy
     zn = math.sqrt(zx * zx + zy * zy)
     if not (d > rad and zn > brad * (1.0 + 1e-4) + 1e-9):
@@ -1077,30 +1077,59 @@ def _max_velocity(p, g, vc, max_speed, max_accel, dt, robot_radius, centers, rad
 
 
 @njit(cache=True)
+def _approach(vx, vy, px, py, robot_radius, cx, cy, radius, ux, uy, margin):
+    """(hit, rx, ry, R): whether the relative motion of (vx, vy) against one
+    obstacle ever enters its inflated disc, b = x0 . w < 0 and the
+    discriminant a R^2 - (x0 x w)^2 > 0 of ``_entry_time`` (which also holds
+    when already inside and moving deeper), without the distance |c - p|,
+    which only a hit needs."""
+    rx, ry = cx - px, cy - py
+    wx, wy = vx - ux, vy - uy
+    inflated = radius + robot_radius + margin
+    if not -rx * wx - ry * wy < 0.0:
+        return False, rx, ry, inflated
+    cr = -rx * wy + ry * wx
+    if (wx * wx + wy * wy) * (inflated * inflated) - cr * cr > 0.0:
+        return True, rx, ry, inflated
+    # Touching and moving deeper with the discriminant rounded to 0: still a
+    # hit for the reference (gap <= 0), decided on its exact gap.
+    if rx * rx + ry * ry <= inflated * inflated * (1.0 + 1e-9):
+        d = math.hypot(rx, ry)
+        return (d - inflated) * (d + inflated) <= 0.0, rx, ry, inflated
+    return False, rx, ry, inflated
+
+
+@njit(cache=True)
 def _min_collision_time(vx, vy, px, py, robot_radius, centers, radii, velocities, margin):
     """Earliest entry of the constant velocity (vx, vy) into any inflated disc,
-    the horizon ignored (the reference's ``time_to_collision``)."""
+    the horizon ignored (the reference's ``time_to_collision``); only the
+    obstacles it hits (``_approach``) get a distance and an entry time."""
     best = math.inf
     for i in range(centers.shape[0]):
-        inflated = radii[i] + robot_radius + margin
-        rx, ry = centers[i, 0] - px, centers[i, 1] - py
-        d = math.hypot(rx, ry)
-        t = _entry_time(vx - velocities[i, 0], vy - velocities[i, 1], -rx, -ry, inflated,
-                        (d - inflated) * (d + inflated))
-        if t < best:
-            best = t
+        hit, rx, ry, inflated = _approach(vx, vy, px, py, robot_radius, centers[i, 0], centers[i, 1], radii[i],
+                                          velocities[i, 0], velocities[i, 1], margin)
+        if hit:
+            d = math.hypot(rx, ry)
+            t = _entry_time(vx - velocities[i, 0], vy - velocities[i, 1], -rx, -ry, inflated,
+                            (d - inflated) * (d + inflated))
+            best = min(best, t)
     return best
 
 
 @njit(cache=True)
 def _in_union(vx, vy, px, py, robot_radius, centers, radii, velocities, margin, horizon):
-    """(vx, vy) in some VO_i (Eq. 3), the reference's ``in_union``."""
+    """(vx, vy) in some VO_i (Eq. 3), the reference's ``in_union``: a hit
+    (``_approach``), entered before the horizon."""
     for i in range(centers.shape[0]):
-        inflated = radii[i] + robot_radius + margin
-        rx, ry = centers[i, 0] - px, centers[i, 1] - py
+        hit, rx, ry, inflated = _approach(vx, vy, px, py, robot_radius, centers[i, 0], centers[i, 1], radii[i],
+                                          velocities[i, 0], velocities[i, 1], margin)
+        if not hit:
+            continue
+        if math.isinf(horizon):
+            return True
         d = math.hypot(rx, ry)
-        if _hit(vx - velocities[i, 0], vy - velocities[i, 1], -rx, -ry, inflated,
-                (d - inflated) * (d + inflated), horizon):
+        if _entry_time(vx - velocities[i, 0], vy - velocities[i, 1], -rx, -ry, inflated,
+                       (d - inflated) * (d + inflated)) < horizon:
             return True
     return False
 
