@@ -24,6 +24,7 @@ from numba import njit
 from research.config import GainsConfig
 from research.planners.apf import _command
 from research.planners.base import Forces, Observation
+from research.vo_compiled import _min_collision_time
 
 
 @njit(cache=True)
@@ -68,9 +69,35 @@ def _iapf_at_robot(px, py, qx, qy, centers, radii, groups, robot_radius, xi, eta
     return ax, ay, rx, ry
 
 
-def field_step(obs: Observation, gains: GainsConfig) -> tuple[np.ndarray, Forces]:
-    """``research.planners.apf.field_step`` for the IAPF forces (eq. 8: the
-    force at the robot and the velocity command it gives), compiled."""
+@njit(cache=True)
+def _proportional_command(fx, fy, max_speed, gain):
+    """``research.planners.apf._command`` for velocity_mode "proportional":
+    gain * F, clipped to max_speed (hypot only where the squared speed cannot
+    tell, as there)."""
+    vx, vy = gain * fx, gain * fy
+    if vx * vx + vy * vy <= max_speed * max_speed * (1.0 - 1e-9):
+        return vx, vy
+    speed = math.hypot(vx, vy)
+    if speed > max_speed:
+        f = max_speed / speed
+        return vx * f, vy * f
+    return vx, vy
+
+
+@njit(cache=True)
+def _field_command_ttc(px, py, qx, qy, centers, radii, groups, velocities, robot_radius, xi, eta, eq14, d_goal,
+                       length, cutoff, max_speed, gain, margin):
+    """Forces, the proportional command, and that command's earliest entry
+    into an inflated disc [s] (research.vo_compiled's time to collision), in
+    one call."""
+    ax, ay, rx, ry = _iapf_at_robot(px, py, qx, qy, centers, radii, groups, robot_radius, xi, eta, eq14, d_goal,
+                                    length, cutoff)
+    cx, cy = _proportional_command(ax + rx, ay + ry, max_speed, gain)
+    ttc = _min_collision_time(cx, cy, px, py, robot_radius, centers, radii, velocities, margin)
+    return ax, ay, rx, ry, cx, cy, ttc
+
+
+def _arrays(obs: Observation, gains: GainsConfig):
     if gains.attraction not in ("eq13", "eq14"):
         raise ValueError(f"gains.attraction must be 'eq13' or 'eq14', got {gains.attraction!r}")
     groups = obs.obstacle_groups
@@ -78,11 +105,41 @@ def field_step(obs: Observation, gains: GainsConfig) -> tuple[np.ndarray, Forces
         groups = np.arange(obs.obstacle_centers.shape[0])
     cutoff = math.inf if gains.repulsion_cutoff is None else float(gains.repulsion_cutoff)
     p, q = obs.position, obs.goal
+    return (float(p[0]), float(p[1]), float(q[0]), float(q[1]), np.asarray(obs.obstacle_centers, dtype=float),
+            np.asarray(obs.obstacle_radii, dtype=float), np.asarray(groups, dtype=np.int64)), cutoff
+
+
+def field_and_collision(obs: Observation, gains: GainsConfig, margin: float) -> tuple[np.ndarray, Forces, float]:
+    """``field_step`` and the time [s] to collision of its command (the
+    horizon ignored, VO inflation ``margin`` [m]) in one compiled call: what
+    IAPF-MVVO asks at every step."""
+    if gains.velocity_mode != "proportional":
+        from research import vo_compiled
+
+        command, forces = field_step(obs, gains)
+        ttc = vo_compiled.time_to_collision(command, obs.position, obs.radius, obs.obstacle_centers,
+                                            obs.obstacle_radii, obs.obstacle_velocities, margin)
+        return command, forces, ttc
+    (px, py, qx, qy, c, r, g), cutoff = _arrays(obs, gains)
+    u = np.asarray(obs.obstacle_velocities, dtype=float)
+    if not (c.shape[0] == r.shape[0] == u.shape[0] == g.shape[0]):
+        raise ValueError(f"centers {c.shape}, radii {r.shape}, velocities {u.shape} disagree")
+    ax, ay, rx, ry, cx, cy, ttc = _field_command_ttc(
+        px, py, qx, qy, c, r, g, u, float(obs.radius), float(gains.xi), float(gains.eta), gains.attraction == "eq14",
+        float(gains.d_goal), float(gains.repulsion_length), cutoff, float(obs.max_speed), float(gains.velocity_gain),
+        float(margin),
+    )
+    forces = Forces(attractive=np.array([ax, ay]), repulsive=np.array([rx, ry]))
+    return np.array([cx, cy]), forces, ttc
+
+
+def field_step(obs: Observation, gains: GainsConfig) -> tuple[np.ndarray, Forces]:
+    """``research.planners.apf.field_step`` for the IAPF forces (eq. 8: the
+    force at the robot and the velocity command it gives), compiled."""
+    (px, py, qx, qy, c, r, g), cutoff = _arrays(obs, gains)
     ax, ay, rx, ry = _iapf_at_robot(
-        float(p[0]), float(p[1]), float(q[0]), float(q[1]), np.asarray(obs.obstacle_centers, dtype=float),
-        np.asarray(obs.obstacle_radii, dtype=float), np.asarray(groups, dtype=np.int64), float(obs.radius),
-        float(gains.xi), float(gains.eta), gains.attraction == "eq14", float(gains.d_goal),
-        float(gains.repulsion_length), cutoff,
+        px, py, qx, qy, c, r, g, float(obs.radius), float(gains.xi), float(gains.eta), gains.attraction == "eq14",
+        float(gains.d_goal), float(gains.repulsion_length), cutoff,
     )
     forces = Forces(attractive=np.array([ax, ay]), repulsive=np.array([rx, ry]))
     return _command(ax + rx, ay + ry, obs.max_speed, gains), forces

@@ -526,6 +526,15 @@ def test_compiled_iapf_field_equals_the_numpy_field(label, obs, gains):
     np.testing.assert_allclose(got.attractive, ref.attractive, rtol=0, atol=1e-15)
     np.testing.assert_allclose(got.repulsive, ref.repulsive, rtol=0, atol=1e-13 * scale)
     np.testing.assert_allclose(cmd, ref_cmd, rtol=0, atol=1e-13)
+    # the fused call IAPF-MVVO makes: the same field, and the reference's time to collision of its command
+    cmd2, got2, ttc = apf_compiled.field_and_collision(obs, gains, 0.02)
+    np.testing.assert_array_equal(cmd2, cmd)
+    np.testing.assert_array_equal(got2.repulsive, got.repulsive)
+    if obs.obstacle_centers.shape[0]:
+        cones = vo.velocity_obstacles(obs.position, obs.radius, obs.obstacle_centers, obs.obstacle_radii,
+                                      obs.obstacle_velocities, margin=0.02)
+        want = vo.time_to_collision(ref_cmd[None, :], cones)[0]
+        assert (math.isinf(ttc) and math.isinf(want)) or math.isclose(ttc, want, rel_tol=1e-9)
 
 
 @pytest.mark.parametrize("n, moving, horizon", [(0, False, math.inf), (3, True, math.inf), (100, False, math.inf),

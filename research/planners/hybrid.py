@@ -25,7 +25,8 @@ MVVO -> IAPF ("escaped") once all of
 1 and 4 are the hysteresis that keeps the mode from chattering. Tests 2 and
 3, MVVO itself and IAPF's force (eq. 13/14 + 15) run on the backend
 ``VOConfig.backend`` names (``UnionTests``; research.apf_compiled for the
-force on numba). The ``iapf`` planner always uses the numpy field.
+force and its collision check on numba, one call). The ``iapf`` planner
+always uses the numpy field.
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ from research import velocity_obstacle as vo
 from research.config import GainsConfig, HybridConfig, StuckConfig, VOConfig
 from research.geometry import unit
 from research.planners.apf import field_step
-from research.planners.base import Diagnostics, Observation
+from research.planners.base import Diagnostics, Forces, Observation
 from research.planners.velocity_obstacle import choose_velocity, compiled_backend, observation_cones
 from research.stuck import StuckDetector, StuckState
 
@@ -87,6 +88,17 @@ class UnionTests:
         o = self.obs
         return o.position, o.radius, o.obstacle_centers, o.obstacle_radii, o.obstacle_velocities
 
+    def iapf_command(self, gains: GainsConfig, horizon: float) -> tuple[np.ndarray, Forces, bool]:
+        """IAPF's command and forces (eq. 8) and whether holding the command
+        would hit an obstacle within ``horizon`` [s]; compiled, one call."""
+        if self.compiled is None:
+            command, forces = field_step(self.obs, gains)
+            return command, forces, self.collides_within(command, horizon)
+        from research import apf_compiled
+
+        command, forces, ttc = apf_compiled.field_and_collision(self.obs, gains, self.cfg.margin)
+        return command, forces, horizon > 0.0 and ttc < horizon
+
     def collides_within(self, command: np.ndarray, horizon: float) -> bool:
         """Holding ``command`` would enter an inflated obstacle within ``horizon`` [s]."""
         if horizon <= 0.0:
@@ -100,14 +112,6 @@ class UnionTests:
         if self.compiled is None:
             return goal_direction_is_safe(self.obs, self.cones)
         return not self.compiled.in_union(goal_velocity(self.obs), *self._raw(), self.cfg.margin, self.cfg.horizon)
-
-
-def compiled_field_step(obs: Observation, gains: GainsConfig):
-    """IAPF's command and forces by research.apf_compiled (the compiled
-    backend's field; imported on first use, like research.vo_compiled)."""
-    from research import apf_compiled
-
-    return apf_compiled.field_step(obs, gains)
 
 
 @dataclass(frozen=True)
@@ -142,8 +146,7 @@ class IAPFMVVO:
     def step(self, obs: Observation, state: HybridState):
         detector = StuckDetector(self.stuck_cfg, obs.dt)
         union = UnionTests(obs, self.vo_cfg, compiled_backend(self.vo_cfg))
-        command, forces = field_step(obs, self.gains) if union.compiled is None else compiled_field_step(obs, self.gains)
-        risky = union.collides_within(command, self.hybrid.safety_horizon)
+        command, forces, risky = union.iapf_command(self.gains, self.hybrid.safety_horizon)
 
         if state.mode == "iapf":
             stuck, reason = detector.update(state.stuck, obs.position)
