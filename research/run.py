@@ -24,6 +24,11 @@ from research.metrics import episode_metrics, path_bound, write_json_atomic
 from research.planners import build_planner
 from research.scenario import build_scenario
 from research.simulate import check_time_step, simulate, step_count
+from research import sweep_validation
+
+# A sweep checks a covering subset of its jobs up front, not every job (see
+# research/sweep_validation.py): 0.1 s of serial composing a job saved.
+sweep_validation.install()
 
 register_configs()
 log = logging.getLogger(__name__)
