@@ -295,19 +295,6 @@ def _disc_inside_cone(c, cx, cy, radius, margin, horizon):
     return depth >= radius + margin
 
 
-@njit(cache=True)
-def _cover_depth(c, x, y):
-    """The reference's ``_cover_depth``: how deep (x, y) lies in cone row ``c``
-    (> 0 inside, the distance to its boundary)."""
-    wx, wy = x - c[0], y - c[1]
-    b = c[9] * wx + c[10] * wy
-    cr = abs(c[9] * wy - c[10] * wx)
-    d2 = c[9] * c[9] + c[10] * c[10]
-    if c[11] <= 0.0:
-        return -b / math.sqrt(d2)
-    return (c[6] * -b - math.sqrt(max(c[11], 0.0)) * cr) / d2
-
-
 # --------------------------------------------------------------------------
 # Boundary curves and their intersections
 # --------------------------------------------------------------------------
