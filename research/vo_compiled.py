@@ -37,11 +37,12 @@ What differs from the reference is only what cannot change the answer:
 Trigonometric functions come from LLVM's libm instead of numpy's, so
 velocities agree to a few ulps, not bit for bit.
 
-numba is imported by this module only; ``research.planners`` imports it when
-a VO planner runs with ``vo.backend`` "numba" (or "auto" with numba
-installed). The first call in a fresh checkout compiles (about 35 s on the
-project's machine, see the bench); the result is cached on disk next to this file (numba
-``cache=True``) and later processes load it in well under a second.
+numba is imported by this module and research.apf_compiled only;
+``research.planners`` imports them when a VO planner runs with ``vo.backend``
+"numba" (or "auto" with numba installed). The first call in a fresh checkout
+compiles (26-31 s on the project's machine, see the bench); the result is
+cached on disk next to this file (numba ``cache=True``) and later processes
+load it in about a second.
 """
 
 from __future__ import annotations
