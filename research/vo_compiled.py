@@ -102,6 +102,21 @@ def _angle_to(x, y, gx, gy):
 
 
 @njit(cache=True)
+def _rotate(x, y, angle):
+    """(x, y) turned by ``angle`` [rad]: the reference's ``_rotate``."""
+    co, si = math.cos(angle), math.sin(angle)
+    return co * x - si * y, si * x + co * y
+
+
+@njit(cache=True)
+def _rv_is_empty(rv):
+    """|v_current| beyond max_speed + max_accel dt: no reachable velocity
+    (the reference's ``_rv_is_empty``)."""
+    sx, sy = _stop_velocity(rv)
+    return math.sqrt(sx * sx + sy * sy) > rv[0] + rv[4]
+
+
+@njit(cache=True)
 def _unit(x, y, fx, fy):
     n = math.sqrt(x * x + y * y)
     if n > 0.0:
@@ -321,11 +336,9 @@ def _curves(cd, horizon):
         truncated = finite and not (d <= rad)
         offset = math.sqrt(max((d - rad) * (d + rad), 0.0)) / h if truncated else 0.0
         for e in range(2):
-            angle = half if e == 0 else -half
-            co, si = math.cos(angle), math.sin(angle)
             row = lines[2 * i + e]
             row[0], row[1] = cd[i, 0], cd[i, 1]
-            row[2], row[3] = co * ax - si * ay, si * ax + co * ay
+            row[2], row[3] = _rotate(ax, ay, half if e == 0 else -half)
             row[4] = offset
         if truncated:
             circles[k, 0] = cd[i, 0] + cd[i, 7] / h
@@ -554,9 +567,7 @@ def _wedge_candidates(alpha, gx, gy, lines, circles, rv, delta, tol, pieces, cou
         rays[0, 0], rays[0, 1] = gx, gy
     else:
         for k in range(2):
-            a = alpha if k == 0 else -alpha
-            co, si = math.cos(a), math.sin(a)
-            rays[k, 0], rays[k, 1] = co * gx - si * gy, si * gx + co * gy
+            rays[k, 0], rays[k, 1] = _rotate(gx, gy, alpha if k == 0 else -alpha)
     base = _rv_circles(rv)
     nl, ncir = lines.shape[0], circles.shape[0]
     vb = np.empty((max(nw * nl, 2 * nw * (2 + ncir)), 8))
@@ -820,8 +831,13 @@ def _fresh(pts, gx, gy, known_empty):
 
 @njit(cache=True)
 def _rv_samples(rv, n_headings, n_speeds):
-    """The reference's ``reachable_velocity_samples`` (RV not empty)."""
+    """The reference's ``reachable_velocity_samples``: with RV empty, the
+    single velocity closest to zero."""
     sx, sy = _stop_velocity(rv)
+    if _rv_is_empty(rv):
+        out = np.empty((1, 2))
+        out[0, 0], out[0, 1] = sx, sy
+        return out
     vcx, vcy, vmax, reach, tol = rv[1], rv[2], rv[0], rv[3], rv[4]
     if math.sqrt(vcx * vcx + vcy * vcy) <= vmax:
         qx, qy = vcx, vcy
@@ -982,8 +998,8 @@ def _max_velocity(p, g, vc, max_speed, max_accel, dt, robot_radius, centers, rad
         if n > 0.0 and math.isfinite(n):
             gx, gy = dx / n, dy / n
             break
-    sx, sy = _stop_velocity(rv)
-    if math.sqrt(sx * sx + sy * sy) > rv[0] + rv[4]:
+    if _rv_is_empty(rv):
+        sx, sy = _stop_velocity(rv)
         return sx, sy, _STOP, _PI
     if rv[3] <= rv[0]:
         bcx, bcy, brad = rv[1], rv[2], rv[3]
@@ -1204,18 +1220,9 @@ def _picture(px, py, vcx, vcy, max_speed, max_accel, dt, robot_radius, centers, 
         _cone_row(c, px, py, robot_radius, centers[i, 0], centers[i, 1], radii[i], velocities[i, 0],
                   velocities[i, 1], margin)
         apex[i, 0], apex[i, 1] = c[0], c[1]
-        for e in range(2):
-            angle = c[4] if e == 0 else -c[4]
-            co, si = math.cos(angle), math.sin(angle)
-            out = left if e == 0 else right
-            out[i, 0], out[i, 1] = co * c[2] - si * c[3], si * c[2] + co * c[3]
-    rv = _make_rv(vcx, vcy, max_speed, max_accel * dt)
-    sx, sy = _stop_velocity(rv)
-    if math.sqrt(sx * sx + sy * sy) > rv[0] + rv[4]:
-        samples = np.empty((1, 2))
-        samples[0, 0], samples[0, 1] = sx, sy
-    else:
-        samples = _rv_samples(rv, n_headings, n_speeds)
+        left[i, 0], left[i, 1] = _rotate(c[2], c[3], c[4])
+        right[i, 0], right[i, 1] = _rotate(c[2], c[3], -c[4])
+    samples = _rv_samples(_make_rv(vcx, vcy, max_speed, max_accel * dt), n_headings, n_speeds)
     keep = np.ones(samples.shape[0], dtype=np.bool_)
     order = np.argsort(-cones[:, 4]) if n else np.empty(0, dtype=np.int64)
     for k in range(samples.shape[0]):
