@@ -24,7 +24,7 @@ from numba import njit
 from research.config import GainsConfig
 from research.planners.apf import _command
 from research.planners.base import Forces, Observation
-from research.vo_compiled import _min_collision_time
+from research.vo_compiled import _min_collision_time, _obstacles
 
 
 @njit(cache=True)
@@ -98,15 +98,18 @@ def _field_command_ttc(px, py, qx, qy, centers, radii, groups, velocities, robot
 
 
 def _arrays(obs: Observation, gains: GainsConfig):
+    """The kernel's inputs: robot and goal coordinates, then the obstacle
+    arrays checked by research.vo_compiled's ``_obstacles`` and their groups,
+    and the cut-off (inf for none)."""
     if gains.attraction not in ("eq13", "eq14"):
         raise ValueError(f"gains.attraction must be 'eq13' or 'eq14', got {gains.attraction!r}")
+    c, r, u = _obstacles(obs.obstacle_centers, obs.obstacle_radii, obs.obstacle_velocities)
     groups = obs.obstacle_groups
-    if groups is None or groups.shape[0] != obs.obstacle_centers.shape[0]:
-        groups = np.arange(obs.obstacle_centers.shape[0])
+    if groups is None or groups.shape[0] != c.shape[0]:
+        groups = np.arange(c.shape[0])
     cutoff = math.inf if gains.repulsion_cutoff is None else float(gains.repulsion_cutoff)
     p, q = obs.position, obs.goal
-    return (float(p[0]), float(p[1]), float(q[0]), float(q[1]), np.asarray(obs.obstacle_centers, dtype=float),
-            np.asarray(obs.obstacle_radii, dtype=float), np.asarray(groups, dtype=np.int64)), cutoff
+    return (float(p[0]), float(p[1]), float(q[0]), float(q[1]), c, r, u, np.asarray(groups, dtype=np.int64)), cutoff
 
 
 def field_and_collision(obs: Observation, gains: GainsConfig, margin: float) -> tuple[np.ndarray, Forces, float]:
@@ -120,10 +123,7 @@ def field_and_collision(obs: Observation, gains: GainsConfig, margin: float) -> 
         ttc = vo_compiled.time_to_collision(command, obs.position, obs.radius, obs.obstacle_centers,
                                             obs.obstacle_radii, obs.obstacle_velocities, margin)
         return command, forces, ttc
-    (px, py, qx, qy, c, r, g), cutoff = _arrays(obs, gains)
-    u = np.asarray(obs.obstacle_velocities, dtype=float)
-    if not (c.shape[0] == r.shape[0] == u.shape[0] == g.shape[0]):
-        raise ValueError(f"centers {c.shape}, radii {r.shape}, velocities {u.shape} disagree")
+    (px, py, qx, qy, c, r, u, g), cutoff = _arrays(obs, gains)
     ax, ay, rx, ry, cx, cy, ttc = _field_command_ttc(
         px, py, qx, qy, c, r, g, u, float(obs.radius), float(gains.xi), float(gains.eta), gains.attraction == "eq14",
         float(gains.d_goal), float(gains.repulsion_length), cutoff, float(obs.max_speed), float(gains.velocity_gain),
@@ -136,7 +136,7 @@ def field_and_collision(obs: Observation, gains: GainsConfig, margin: float) -> 
 def field_step(obs: Observation, gains: GainsConfig) -> tuple[np.ndarray, Forces]:
     """``research.planners.apf.field_step`` for the IAPF forces (eq. 8: the
     force at the robot and the velocity command it gives), compiled."""
-    (px, py, qx, qy, c, r, g), cutoff = _arrays(obs, gains)
+    (px, py, qx, qy, c, r, _, g), cutoff = _arrays(obs, gains)
     ax, ay, rx, ry = _iapf_at_robot(
         px, py, qx, qy, c, r, g, float(obs.radius), float(gains.xi), float(gains.eta), gains.attraction == "eq14",
         float(gains.d_goal), float(gains.repulsion_length), cutoff,

@@ -84,34 +84,24 @@ class UnionTests:
         draws its own picture, when read)."""
         return observation_cones(self.obs, self.cfg) if self.compiled is None else None
 
-    def _raw(self) -> tuple:
-        o = self.obs
-        return o.position, o.radius, o.obstacle_centers, o.obstacle_radii, o.obstacle_velocities
-
     def iapf_command(self, gains: GainsConfig, horizon: float) -> tuple[np.ndarray, Forces, bool]:
         """IAPF's command and forces (eq. 8) and whether holding the command
         would hit an obstacle within ``horizon`` [s]; compiled, one call."""
         if self.compiled is None:
             command, forces = field_step(self.obs, gains)
-            return command, forces, self.collides_within(command, horizon)
+            return command, forces, horizon > 0.0 and collides_within(command, self.cones, horizon)
         from research import apf_compiled
 
         command, forces, ttc = apf_compiled.field_and_collision(self.obs, gains, self.cfg.margin)
         return command, forces, horizon > 0.0 and ttc < horizon
 
-    def collides_within(self, command: np.ndarray, horizon: float) -> bool:
-        """Holding ``command`` would enter an inflated obstacle within ``horizon`` [s]."""
-        if horizon <= 0.0:
-            return False
-        if self.compiled is None:
-            return collides_within(command, self.cones, horizon)
-        return self.compiled.time_to_collision(command, *self._raw(), self.cfg.margin) < horizon
-
     def goal_direction_is_safe(self) -> bool:
         """The goal velocity is outside the VO union (eq. 3)."""
         if self.compiled is None:
             return goal_direction_is_safe(self.obs, self.cones)
-        return not self.compiled.in_union(goal_velocity(self.obs), *self._raw(), self.cfg.margin, self.cfg.horizon)
+        o = self.obs
+        return not self.compiled.in_union(goal_velocity(o), o.position, o.radius, o.obstacle_centers, o.obstacle_radii,
+                                          o.obstacle_velocities, self.cfg.margin, self.cfg.horizon)
 
 
 @dataclass(frozen=True)
