@@ -106,19 +106,27 @@ def test_same_config_and_seed_give_the_same_metrics_and_log_across_processes(tmp
     assert rrd("compare", str(a / "episode.rrd"), str(c / "episode.rrd")).returncode != 0
 
 
-def test_joblib_launcher_gives_the_same_runs_as_the_basic_launcher(tmp_path):
+@pytest.mark.parametrize("launcher", [
+    ["hydra/launcher=joblib"],
+    ["hydra/launcher=local"],  # research's process pool, forked workers
+    ["hydra/launcher=process_pool", "hydra.launcher.start_method=spawn"],
+], ids=["joblib", "process_pool-fork", "process_pool-spawn"])
+def test_parallel_launchers_give_the_same_runs_as_the_basic_launcher(tmp_path, launcher):
     common = ["-m", "scenario=two_static", "planner=iapf_sa", "seed=3,4", "scenario.max_time=40",
               "hydra.sweep.subdir=s${seed}"]
     basic = cli(*common, f"hydra.sweep.dir={tmp_path / 'basic'}")
-    joblib = cli(*common, "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={tmp_path / 'joblib'}")
+    para = cli(*common, *launcher, "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={tmp_path / 'parallel'}")
     assert basic.returncode == 0, basic.stderr
-    assert joblib.returncode == 0, joblib.stderr
+    assert para.returncode == 0, para.stderr
     for seed in (3, 4):
-        x, y = tmp_path / "basic" / f"s{seed}", tmp_path / "joblib" / f"s{seed}"
+        x, y = tmp_path / "basic" / f"s{seed}", tmp_path / "parallel" / f"s{seed}"
         assert metrics_without_wall_clock(x / "metrics.json") == metrics_without_wall_clock(y / "metrics.json")
         assert rrd("compare", str(x / "episode.rrd"), str(y / "episode.rrd")).returncode == 0
+        # the job's own record of its config is Hydra's, whichever launcher ran it
+        for name in ("config.yaml", "overrides.yaml"):
+            assert (x / ".hydra" / name).read_text() == (y / ".hydra" / name).read_text()
     # two seeds, two different recordings (unique recording ids)
-    ids = {load_run(p).recording_id for p in find_runs(tmp_path / "joblib")}
+    ids = {load_run(p).recording_id for p in find_runs(tmp_path / "parallel")}
     assert len(ids) == 2
 
 

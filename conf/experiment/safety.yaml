@@ -6,7 +6,7 @@
 #   python -m research.summary runs/safety
 # Runs land in runs/safety/<family>/<planner>/seed_<seed>/.
 defaults:
-  - override /hydra/launcher: joblib
+  - override /hydra/launcher: local
 
 hydra:
   launcher:

@@ -1,7 +1,9 @@
-# Every core of this machine, through Hydra's joblib launcher (n_jobs -1 is
-# joblib's "all cores"). experiment=benchmark uses it; swap it with
+# Every core of this machine, through research's own process-pool launcher
+# (hydra_plugins/research_launcher: each worker gets Hydra's state once, not
+# once per job as with hydra/launcher=joblib). n_jobs -1: every core.
+# experiment=benchmark uses it; swap it with hydra/launcher=joblib,
 # hydra/launcher=ray_local or hydra/launcher=ray_cluster.
 defaults:
-  - joblib
+  - process_pool
 
 n_jobs: -1

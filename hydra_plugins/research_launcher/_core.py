@@ -1,0 +1,133 @@
+"""The launcher's work, in a module Hydra's plugin scan leaves alone.
+
+Hydra's plugin scan executes every module of hydra_plugins whose name does
+not start with an underscore, again if it was imported already; in a worker
+started by forkserver or spawn that would reset the worker's state kept
+here (the reason hydra_joblib_launcher keeps its work in ``_core`` too).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import pickle
+from typing import Any, Optional, Sequence
+
+from hydra.core.utils import JobReturn
+
+log = logging.getLogger(__name__)
+
+START_METHODS = ("fork", "forkserver", "spawn")
+
+# in a worker: (hydra_context, config, task_function), set once when it starts
+_STATE: Optional[tuple] = None
+# True in a worker that got its state pickled: it sends results pickled by
+# cloudpickle too (a job's config holds Hydra's schema dataclasses, which
+# Hydra's plugin scan may have imported a second time in such a worker)
+_PICKLED = False
+
+
+def worker_count(n_jobs: int, jobs: int) -> int:
+    """Workers for a batch of ``jobs``: ``n_jobs``, -1 for every core this
+    process may run on, never more than the jobs."""
+    if not isinstance(n_jobs, int) or isinstance(n_jobs, bool) or (n_jobs < 1 and n_jobs != -1):
+        raise ValueError(f"hydra.launcher.n_jobs must be a positive number of workers or -1 (every core), got {n_jobs!r}")
+    if n_jobs == -1:
+        n_jobs = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return max(1, min(n_jobs, jobs))
+
+
+def start_method(requested: Optional[str]) -> str:
+    import multiprocessing
+
+    available = multiprocessing.get_all_start_methods()
+    if requested is None:
+        return "fork" if "fork" in available else "spawn"
+    if requested not in START_METHODS:
+        raise ValueError(f"hydra.launcher.start_method must be one of {START_METHODS} or null, got {requested!r}")
+    if requested not in available:
+        raise ValueError(f"hydra.launcher.start_method={requested} is not available here (this platform has {available})")
+    return requested
+
+
+def _init_worker(state: Any) -> None:
+    """A worker's start: Hydra's state, unpickled unless the worker is a fork."""
+    global _STATE, _PICKLED
+    from hydra.core.singleton import Singleton
+
+    _PICKLED = isinstance(state, bytes)
+    if _PICKLED:  # by cloudpickle, which pickle.loads imports
+        hydra_context, config, task_function, singletons = pickle.loads(state)
+        Singleton.set_state(singletons)
+    else:
+        hydra_context, config, task_function = state
+    _STATE = (hydra_context, config, task_function)
+
+
+def execute_job(idx: int, overrides: Sequence[str]) -> JobReturn | bytes:
+    """One job, as hydra_joblib_launcher's ``execute_job`` runs it (its
+    ``JobReturn``, pickled by cloudpickle in a worker that was sent its
+    state pickled)."""
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.core.utils import run_job, setup_globals
+    from omegaconf import open_dict
+
+    assert _STATE is not None, "the worker was not initialised"
+    hydra_context, config, task_function = _STATE
+    setup_globals()
+    sweep_config = hydra_context.config_loader.load_sweep_config(config, list(overrides))
+    with open_dict(sweep_config):
+        sweep_config.hydra.job.id = f"{sweep_config.hydra.job.name}_{idx}"
+        sweep_config.hydra.job.num = idx
+    HydraConfig.instance().set_config(sweep_config)
+    ret = run_job(hydra_context=hydra_context, config=sweep_config, task_function=task_function,
+                  job_dir_key="hydra.sweep.dir", job_subdir_key="hydra.sweep.subdir")
+    ret = _sendable(ret)
+    if _PICKLED:
+        from joblib.externals import cloudpickle
+
+        return cloudpickle.dumps(ret)
+    return ret
+
+
+def _sendable(ret: JobReturn) -> JobReturn:
+    """A failed job's exception, replaced by a RuntimeError carrying its text
+    when it cannot be pickled back to the launching process."""
+    error = getattr(ret, "_return_value", None)
+    if isinstance(error, BaseException):
+        try:
+            pickle.dumps(error)
+        except Exception:
+            import traceback
+
+            text = "".join(traceback.format_exception(error))
+            ret._return_value = RuntimeError(f"{type(error).__name__} (not picklable), raised in the job:\n{text}")
+    return ret
+
+
+def _run_pool(state: Any, method: str, workers: int, job_overrides: Sequence[Sequence[str]],
+              initial_job_idx: int) -> list[JobReturn]:
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures.process import BrokenProcessPool
+
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context(method),
+                               initializer=_init_worker, initargs=(state,))
+    try:
+        futures = [pool.submit(execute_job, initial_job_idx + i, list(o)) for i, o in enumerate(job_overrides)]
+        results = []
+        for i, future in enumerate(futures):
+            try:
+                result = future.result()
+                results.append(pickle.loads(result) if isinstance(result, bytes) else result)
+            except BrokenProcessPool as err:
+                unfinished = [f"#{initial_job_idx + j} {' '.join(job_overrides[j])}"
+                              for j, f in enumerate(futures) if not (f.done() and f.exception() is None)]
+                raise RuntimeError(
+                    f"a sweep worker process died (killed, or out of memory?); {len(unfinished)} job(s) did not "
+                    f"finish: " + "; ".join(unfinished)) from err
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
+    return results

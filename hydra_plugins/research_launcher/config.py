@@ -1,0 +1,26 @@
+"""``hydra/launcher=process_pool``: the launcher's config schema (Hydra
+imports every module of hydra_plugins at start-up; this one is light)."""
+
+from dataclasses import dataclass
+from typing import Optional
+
+from hydra.core.config_store import ConfigStore
+
+
+@dataclass
+class ProcessPoolLauncherConf:
+    _target_: str = "hydra_plugins.research_launcher.process_pool_launcher.ProcessPoolLauncher"
+    # Worker processes [count]. -1: one per core this process may run on
+    # (its CPU affinity); never more than the batch has jobs. 1 runs the
+    # jobs one after another in the launching process (no worker at all).
+    n_jobs: int = -1
+    # How workers start: null picks "fork" where the platform has it (a
+    # worker is a copy of the launching process: no second import of Hydra,
+    # numpy, research, no pickled state) and "spawn" elsewhere; "forkserver"
+    # and "spawn" send Hydra's state to each worker once, pickled.
+    start_method: Optional[str] = None
+
+
+ConfigStore.instance().store(
+    group="hydra/launcher", name="process_pool", node=ProcessPoolLauncherConf, provider="research_launcher",
+)

@@ -1,0 +1,80 @@
+"""A Hydra launcher that runs a sweep's jobs on a pool of local processes.
+
+Why not Hydra's joblib launcher (``hydra/launcher=joblib``, still
+installed): joblib pickles a job's arguments for every job, and the
+arguments of a Hydra job are the whole of Hydra's state (the config loader
+with its repository, the sweep's config, the config store's every schema).
+Measured on our sweeps, that is about 0.07 s of CPU per job in the launching
+process and again in the worker, against jobs of 0.1-0.2 s: two joblib
+workers finished a 40-job sweep no faster than one (docs/performance.md).
+
+Here each worker receives that state once, when it starts:
+
+- with the ``fork`` start method (the default where the platform has it) a
+  worker is a copy of the launching process, state, imports and config
+  merges included (research/sweep_compose.py), and nothing is pickled;
+- with ``forkserver`` or ``spawn`` the state is pickled once per worker
+  (by cloudpickle, as joblib does, since Hydra's task function is not
+  importable by name).
+
+A job then travels as its number and its override strings, and comes back as
+Hydra's ``JobReturn``. Everything a job does in between is
+Hydra's: the same ``load_sweep_config`` and ``run_job`` as the joblib
+launcher's ``execute_job``, so job directories, ``.hydra/`` files, logging
+and callbacks are the same. Results come back in the order of the jobs. A
+job that raises is a failed ``JobReturn``, as in every Hydra launcher; a
+worker that dies (killed, out of memory) stops the sweep with an error
+naming the jobs that did not finish.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional, Sequence
+
+from hydra.core.utils import JobReturn
+from hydra.plugins.launcher import Launcher
+from hydra.types import HydraContext, TaskFunction
+from omegaconf import DictConfig
+
+
+class ProcessPoolLauncher(Launcher):
+    def __init__(self, n_jobs: int = -1, start_method: Optional[str] = None) -> None:
+        self.n_jobs = n_jobs
+        self.start_method = start_method
+        self.config: Optional[DictConfig] = None
+        self.task_function: Optional[TaskFunction] = None
+        self.hydra_context: Optional[HydraContext] = None
+
+    def setup(self, *, hydra_context: HydraContext, task_function: TaskFunction, config: DictConfig) -> None:
+        self.config = config
+        self.task_function = task_function
+        self.hydra_context = hydra_context
+
+    def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> Sequence[JobReturn]:
+        from hydra.core.singleton import Singleton
+        from hydra.core.utils import configure_log, filter_overrides, setup_globals
+
+        from ._core import _init_worker, _run_pool, execute_job, log, start_method, worker_count
+
+        assert self.config is not None and self.task_function is not None and self.hydra_context is not None
+        workers = worker_count(self.n_jobs, len(job_overrides))
+        method = start_method(self.start_method)
+        setup_globals()
+        configure_log(self.config.hydra.hydra_logging, self.config.hydra.verbose)
+        sweep_dir = Path(str(self.config.hydra.sweep.dir))
+        sweep_dir.mkdir(parents=True, exist_ok=True)
+        how = "in this process" if workers == 1 else f"on {workers} worker processes ({method})"
+        log.info(f"Launching {len(job_overrides)} jobs {how}, sweep output dir : {sweep_dir}")
+        for idx, overrides in enumerate(job_overrides):
+            log.info("\t#{} : {}".format(initial_job_idx + idx, " ".join(filter_overrides(overrides))))
+
+        state = (self.hydra_context, self.config, self.task_function)
+        if workers == 1:
+            _init_worker(state)
+            return [execute_job(initial_job_idx + i, o) for i, o in enumerate(job_overrides)]
+        if method != "fork":
+            from joblib.externals import cloudpickle
+
+            state = cloudpickle.dumps((*state, Singleton.get_state()))
+        return _run_pool(state, method, workers, job_overrides, initial_job_idx)

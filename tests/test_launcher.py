@@ -1,0 +1,143 @@
+"""research's process-pool launcher (hydra_plugins/research_launcher): jobs
+really run on separate worker processes, in every start method; results come
+back in job order; a failing job fails alone; a dead worker stops the sweep
+naming the unfinished jobs; bad settings are refused by name. That it gives
+the same runs as Hydra's basic launcher is in tests/test_outputs.py."""
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from hydra_plugins.research_launcher import _core as ppl
+from hydra.core.utils import JobReturn, JobStatus
+
+APP = '''
+import json, os, sys
+import hydra
+
+@hydra.main(version_base="1.3", config_path="conf", config_name="app")
+def main(cfg):
+    if cfg.x == cfg.crash_at:
+        os._exit(3)  # a worker killed mid-job
+    if cfg.x == cfg.raise_at:
+        raise ValueError(f"job {cfg.x} failed on purpose")
+    with open(os.path.join(cfg.out, f"{cfg.x}.json"), "w") as f:
+        json.dump({"x": cfg.x, "pid": os.getpid(), "parent": os.getppid()}, f)
+    return cfg.x * 10
+
+if __name__ == "__main__":
+    main()
+'''
+
+
+@pytest.fixture
+def app(tmp_path):
+    (tmp_path / "conf").mkdir()
+    (tmp_path / "conf" / "app.yaml").write_text(f"x: 0\ncrash_at: -1\nraise_at: -1\nout: {tmp_path / 'out'}\n")
+    (tmp_path / "out").mkdir()
+    (tmp_path / "app.py").write_text(textwrap.dedent(APP))
+
+    def run(*overrides):
+        return subprocess.run([sys.executable, str(tmp_path / "app.py"), "-m", "hydra/launcher=process_pool",
+                               f"hydra.sweep.dir={tmp_path / 'sweep'}", *overrides],
+                              cwd=tmp_path, capture_output=True, text=True, timeout=300)
+
+    def outputs():
+        return {int(p.stem): json.loads(p.read_text()) for p in (tmp_path / "out").glob("*.json")}
+
+    return run, outputs, tmp_path
+
+
+@pytest.mark.parametrize("method", ["fork", "forkserver", "spawn"])
+def test_jobs_run_on_separate_workers_in_every_start_method(app, method):
+    run, outputs, _ = app
+    r = run("hydra.launcher.n_jobs=2", f"hydra.launcher.start_method={method}", "x=range(0,6)")
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert f"on 2 worker processes ({method})" in r.stdout + r.stderr
+    done = outputs()
+    assert sorted(done) == list(range(6))
+    workers = {d["pid"] for d in done.values()}
+    assert len(workers) == 2  # two processes shared the six jobs ...
+    assert len({d["parent"] for d in done.values()}) == 1  # ... both children of the launching process
+    assert all(d["parent"] not in workers for d in done.values())
+
+
+def test_one_worker_runs_the_jobs_in_the_launching_process(app):
+    run, outputs, _ = app
+    r = run("hydra.launcher.n_jobs=1", "x=range(0,3)")
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "Launching 3 jobs in this process" in r.stdout + r.stderr
+    assert len({d["pid"] for d in outputs().values()}) == 1
+
+
+def test_a_failing_job_fails_alone_and_hydra_reports_it(app):
+    run, outputs, _ = app
+    r = run("hydra.launcher.n_jobs=2", "x=range(0,5)", "raise_at=2")
+    assert r.returncode != 0
+    assert "job 2 failed on purpose" in r.stderr
+    assert sorted(outputs()) == [0, 1, 3, 4]  # every other job ran
+
+
+def test_a_dead_worker_stops_the_sweep_naming_the_unfinished_jobs(app):
+    run, _, _ = app
+    r = run("hydra.launcher.n_jobs=2", "x=range(0,4)", "crash_at=1")
+    assert r.returncode != 0
+    assert "a sweep worker process died" in r.stderr
+    assert "x=1" in r.stderr.split("a sweep worker process died")[1]
+
+
+def test_results_come_back_in_job_order(app, monkeypatch):
+    """The launcher's own return value (Hydra's sweepers pair it with the
+    jobs by position), from a pool whose later jobs finish first."""
+    run, _, tmp = app
+    probe = tmp / "probe.py"
+    probe.write_text(textwrap.dedent(f'''
+        import sys, time
+        sys.path.insert(0, {str(tmp)!r})
+        from hydra_plugins.research_launcher import _core as ppl
+
+        def fake(idx, overrides):
+            time.sleep(0.3 if idx == 0 else 0.0)  # the first job finishes last
+            return idx
+
+        ppl._run_pool.__globals__["execute_job"] = fake
+        print(ppl._run_pool((None, None, None), "fork", 2, [["a=0"], ["a=1"], ["a=2"], ["a=3"]], 10))
+    '''))
+    r = subprocess.run([sys.executable, str(probe)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "[10, 11, 12, 13]"
+
+
+def test_worker_count():
+    assert ppl.worker_count(2, 10) == 2
+    assert ppl.worker_count(4, 3) == 3  # never more workers than jobs
+    assert ppl.worker_count(-1, 1000) == len(os.sched_getaffinity(0))
+    assert ppl.worker_count(1, 0) == 1
+    for bad in (0, -2, 1.5, True):
+        with pytest.raises(ValueError, match="hydra.launcher.n_jobs"):
+            ppl.worker_count(bad, 5)
+
+
+def test_start_method():
+    assert ppl.start_method(None) == "fork"  # on Linux
+    assert ppl.start_method("spawn") == "spawn"
+    with pytest.raises(ValueError, match="hydra.launcher.start_method must be one of"):
+        ppl.start_method("thread")
+
+
+def test_an_unpicklable_job_error_comes_back_as_text():
+    class Unpicklable(Exception):
+        def __init__(self):
+            super().__init__("held a lambda")
+            self.f = lambda: None
+
+    ret = JobReturn(status=JobStatus.FAILED, _return_value=Unpicklable())
+    sent = ppl._sendable(ret)
+    assert isinstance(sent._return_value, RuntimeError)
+    assert "Unpicklable (not picklable)" in str(sent._return_value) and "held a lambda" in str(sent._return_value)
+    ok = JobReturn(status=JobStatus.COMPLETED, _return_value=5)
+    assert ppl._sendable(ok)._return_value == 5
