@@ -21,10 +21,13 @@ machine, and prints as markdown (and writes as JSON, atomically):
 3. ``logging``: the paper's 5.1 episode (two_static) with iapf, iapf_sa and
    iapf_mvvo, fully logged vs not logged (median over repeats after one
    warm-up of each): ratio (<= 3) and the logging cost per step [us].
-4. ``sweep``: episodes per second of one Hydra multirun through the joblib
-   launcher with 1 and 2 workers, in a subprocess; speed-up (>= 1.6). When
-   it is missed, ``sweep.overhead`` breaks one job down (process start-up,
-   the episode itself, its log).
+4. ``sweep``: episodes per second of one Hydra multirun through
+   ``hydra/launcher=local`` (research's process pool) with 1 and 2 workers,
+   each in a fresh process, ``--sweep-repeats`` times interleaved; speed-up
+   (>= 1.6) of the fastest run of each, and of the medians. Then the same
+   sweep once each through Hydra's joblib launcher, for comparison. When the
+   target is missed, ``sweep.overhead`` breaks one job down (process
+   start-up, the episode itself, its log).
 5. ``long_episode``: peak RSS [KiB] and .rrd size of one fully logged
    ``--long-steps`` episode among 1000 static discs, in a subprocess (< 1 GiB).
 6. ``compile``: the one-off cost of the numba-compiled MV decision
@@ -39,8 +42,9 @@ reason), ``skipped_cells`` (planner, mode, n, moving, reason: a reset too slow),
 ``orca_reference`` (rows: n, moving, agents, median_us, q10_us, q90_us,
 repeats), ``targets`` (rows: name, kind, value, limit, comparison, met),
 ``logging`` (rows: planner, steps, unlogged_ms, logged_ms, ratio,
-log_us_per_step), ``sweep`` (jobs, command, runs: [workers, seconds, cpu_s,
-cores_used, load_before, mean_job_s, jobs_in_flight, episodes_per_s], speedup, overhead: null or the
+log_us_per_step), ``sweep`` (jobs, command, repeats, runs: [workers, repeat, seconds,
+cpu_s, cores_used, load_before, mean_job_s, jobs_in_flight, episodes_per_s], best_s: {"1", "2"},
+speedup, speedup_median, joblib: null (quick) or {command, runs, speedup}, overhead: null or the
 breakdown of ``sweep_overhead``), ``long_episode`` (steps, requested_steps,
 obstacles, planner, outcome, seconds, peak_rss_kib, peak_rss_children_kib,
 rrd_bytes), ``compile`` (null without numba, else cold_s, warm_s, cache_bytes), with ``--profile`` also ``profile``
@@ -415,13 +419,14 @@ def logging_cost(repeats: int, tmp: Path) -> list:
 # --------------------------------------------------------------------------
 
 
-def sweep_command(workers: int, seeds: int, sweep_dir: Path, extra: tuple[str, ...] = ()) -> list[str]:
-    return [sys.executable, "-m", "research.run", "-m", "hydra/launcher=joblib",
+def sweep_command(workers: int, seeds: int, sweep_dir: Path, extra: tuple[str, ...] = (),
+                  launcher: str = "local") -> list[str]:
+    return [sys.executable, "-m", "research.run", "-m", f"hydra/launcher={launcher}",
             f"hydra.launcher.n_jobs={workers}", "planner=iapf,iapf_mvvo", f"seed=range(0,{seeds})",
             "family=random_clutter", f"hydra.sweep.dir={sweep_dir}", *extra]
 
 
-def run_sweep(workers: int, seeds: int, sweep_dir: Path, extra: tuple[str, ...] = ()) -> dict:
+def run_sweep(workers: int, seeds: int, sweep_dir: Path, extra: tuple[str, ...] = (), launcher: str = "local") -> dict:
     """Run the sweep in a fresh process: its wall time [s], the CPU time
     [s] of the process and its workers (wait4), and the load average before
     it (other work on the machine takes cores from the workers)."""
@@ -430,7 +435,7 @@ def run_sweep(workers: int, seeds: int, sweep_dir: Path, extra: tuple[str, ...] 
     sweep_dir.parent.mkdir(parents=True, exist_ok=True)
     with open(err, "w") as f:
         t0 = time.perf_counter()
-        proc = subprocess.Popen(sweep_command(workers, seeds, sweep_dir, extra), cwd=ROOT, stdout=subprocess.DEVNULL,
+        proc = subprocess.Popen(sweep_command(workers, seeds, sweep_dir, extra, launcher), cwd=ROOT, stdout=subprocess.DEVNULL,
                                 stderr=f, env={**os.environ, "HYDRA_FULL_ERROR": "1"})
         _, status, usage = os.wait4(proc.pid, 0)
         seconds = time.perf_counter() - t0
@@ -489,20 +494,38 @@ def in_process_jobs(seeds: int, tmp: Path) -> dict:
     return {k: float(np.mean(v)) for k, v in times.items()}
 
 
-def sweep_throughput(seeds: int, tmp: Path, diagnose: bool, log=print) -> dict:
+def sweep_throughput(seeds: int, tmp: Path, diagnose: bool, repeats: int = 3, compare: bool = True,
+                     log=print) -> dict:
+    """The sweep with 1 and with 2 workers, ``repeats`` times each, the two
+    interleaved (a burst of other work on the machine then slows one run of
+    each, not all runs of one). The speed-up is the ratio of the fastest
+    runs, as timeit takes the fastest of its repeats: other work can only
+    add time. ``speedup_median`` is the ratio of the medians. With
+    ``compare``, the same sweep once each through Hydra's joblib launcher."""
     jobs = 2 * seeds
     runs = []
-    for workers in (1, 2):
-        r = run_sweep(workers, seeds, tmp / f"sweep_{workers}")
-        runs.append({**r, "episodes_per_s": jobs / r["seconds"]})
-        log(f"  sweep, {workers} worker(s): {r['seconds']:.1f} s, {r['cores_used']:.2f} cores busy, "
-            f"{r['jobs_in_flight']:.2f} jobs in flight")
-    speedup = runs[1]["episodes_per_s"] / runs[0]["episodes_per_s"]
-    result = {"jobs": jobs, "command": " ".join(sweep_command(2, seeds, Path("DIR"))[1:]), "runs": runs,
-              "speedup": speedup, "overhead": None}
-    if diagnose and not target("sweep speed-up, 2 vs 1 workers", "", speedup)["met"]:
+    for repeat in range(repeats):
+        for workers in (1, 2):
+            r = run_sweep(workers, seeds, tmp / f"sweep_{workers}_{repeat}")
+            runs.append({**r, "repeat": repeat, "episodes_per_s": jobs / r["seconds"]})
+            log(f"  sweep, {workers} worker(s): {r['seconds']:.1f} s, {r['cores_used']:.2f} cores busy, "
+                f"{r['jobs_in_flight']:.2f} jobs in flight")
+    best = {w: min((r for r in runs if r["workers"] == w), key=lambda r: r["seconds"]) for w in (1, 2)}
+    median = {w: float(np.median([r["seconds"] for r in runs if r["workers"] == w])) for w in (1, 2)}
+    result = {"jobs": jobs, "command": " ".join(sweep_command(2, seeds, Path("DIR"))[1:]), "repeats": repeats,
+              "runs": runs, "best_s": {str(w): best[w]["seconds"] for w in (1, 2)},
+              "speedup": best[1]["seconds"] / best[2]["seconds"], "speedup_median": median[1] / median[2],
+              "joblib": None, "overhead": None}
+    if compare:
+        other = [{**run_sweep(w, seeds, tmp / f"sweep_joblib_{w}", launcher="joblib"), "repeat": 0} for w in (1, 2)]
+        for r in other:
+            r["episodes_per_s"] = jobs / r["seconds"]
+            log(f"  sweep through joblib, {r['workers']} worker(s): {r['seconds']:.1f} s")
+        result["joblib"] = {"command": " ".join(sweep_command(2, seeds, Path("DIR"), launcher="joblib")[1:]),
+                            "runs": other, "speedup": other[0]["seconds"] / other[1]["seconds"]}
+    if diagnose and not target("sweep speed-up, 2 vs 1 workers", "", result["speedup"])["met"]:
         log("  the speed-up is missed: measuring the per-job overhead")
-        result["overhead"] = sweep_overhead(seeds, runs, tmp)
+        result["overhead"] = sweep_overhead(seeds, [best[1], best[2]], tmp)
     return result
 
 
@@ -510,9 +533,8 @@ def sweep_overhead(seeds: int, runs: list, tmp: Path) -> dict:
     """Where the sweep's time goes, in CPU time as well as wall time (the
     CPU time does not grow when other work takes the cores). A sweep of one
     job per worker count is the fixed start-up (Python, Hydra, imports; with
-    2 workers also joblib's loky worker processes, each importing
-    research.run; with 1 worker joblib runs the jobs in the launching
-    process). The rest of a sweep, divided by its other jobs, is the cost
+    2 workers also forking the worker processes; with 1 worker the launcher
+    runs the jobs in the launching process). The rest of a sweep, divided by its other jobs, is the cost
     of one job, set against the same job in this process. ``ideal_speedup``:
     what these CPU costs allow on two free cores."""
     jobs = 2 * seeds
@@ -699,6 +721,16 @@ def _cell(r: dict) -> str:
     return f"{_us(r['median_us'])} ({_us(r['q10_us'])}-{_us(r['q90_us'])})"
 
 
+def _sweep_table(runs: list) -> list[str]:
+    lines = ["| workers | run | wall [s] | episodes / s | CPU [s] | cores busy | load average before | job [s] | "
+             "jobs in flight |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in runs:
+        lines.append(f"| {r['workers']} | {r['repeat'] + 1} | {r['seconds']:.1f} | {r['episodes_per_s']:.2f} | "
+                     f"{r['cpu_s']:.1f} | {r['cores_used']:.2f} | {r['load_before']:.2f} | {r['mean_job_s']:.3f} | "
+                     f"{r['jobs_in_flight']:.2f} |")
+    return lines
+
+
 def render(result: dict) -> str:
     m, lines = result["machine"], []
     ram = f"{m['ram_bytes'] / 2**30:.1f} GiB" if m["ram_bytes"] else "?"
@@ -765,24 +797,24 @@ def render(result: dict) -> str:
     lines.append("")
 
     s = result["sweep"]
-    lines += [f"## Sweep throughput: {s['jobs']} jobs", "", f"`python {s['command']}`", "",
-              "| workers | wall [s] | episodes / s | CPU [s] | cores busy | load average before | job [s] | "
-              "jobs in flight |", "|---|---|---|---|---|---|---|---|"]
-    for r in s["runs"]:
-        lines.append(f"| {r['workers']} | {r['seconds']:.1f} | {r['episodes_per_s']:.2f} | {r['cpu_s']:.1f} | "
-                     f"{r['cores_used']:.2f} | {r['load_before']:.2f} | {r['mean_job_s']:.3f} | "
-                     f"{r['jobs_in_flight']:.2f} |")
+    lines += [f"## Sweep throughput: {s['jobs']} jobs", "", f"`python {s['command']}`", ""]
+    lines += _sweep_table(s["runs"])
     lines += ["", "cores busy: CPU time of the sweep's processes over its wall time; job: a job's own wall "
               "time (from its files); jobs in flight: how many ran at once on average."]
-    lines += ["", f"speed-up 2 vs 1 workers: {s['speedup']:.2f}", ""]
+    lines += ["", f"speed-up 2 vs 1 workers: {s['speedup']:.2f} (fastest of {s['repeats']} runs each: "
+              f"{s['best_s']['1']:.2f} s and {s['best_s']['2']:.2f} s); {s['speedup_median']:.2f} from the medians", ""]
+    if s.get("joblib"):
+        j = s["joblib"]
+        lines += ["The same sweep through Hydra's joblib launcher, for comparison:", "", f"`python {j['command']}`",
+                  ""] + _sweep_table(j["runs"]) + ["", f"speed-up 2 vs 1 workers through joblib: {j['speedup']:.2f}", ""]
     if s["overhead"]:
         o = s["overhead"]
         lines += [
             "Where the time goes (the target is missed):", "",
             f"- start-up, a sweep of one job: {o['sweep_of_one_job_s']['1']:.2f} s wall, "
-            f"{o['sweep_of_one_job_cpu_s']['1']:.2f} s CPU with 1 worker (joblib runs the jobs in the launching "
+            f"{o['sweep_of_one_job_cpu_s']['1']:.2f} s CPU with 1 worker (the jobs run in the launching "
             f"process); {o['sweep_of_one_job_s']['2']:.2f} s wall, {o['sweep_of_one_job_cpu_s']['2']:.2f} s CPU with "
-            f"2 (two loky worker processes). Python starts in {o['python_start_s']:.2f} s, import research.run "
+            f"2 (one worker process forked: a sweep of one job needs no more). Python starts in {o['python_start_s']:.2f} s, import research.run "
             f"takes {o['import_research_run_s']:.2f} s, and the first logged job imports rerun: "
             f"{o['import_rerun_s']:.2f} s",
             f"- each further job: {o['per_job_s']['1']:.3f} s wall, {o['per_job_cpu_s']['1']:.3f} s CPU with 1 "
@@ -842,6 +874,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--log-repeats", type=int, default=None, help="logged episodes per planner (default 7, quick 1)")
     parser.add_argument("--sweep-seeds", type=int, default=None,
                         help="seeds of the sweep; jobs = 2 x seeds (default 20, quick 2)")
+    parser.add_argument("--sweep-repeats", type=int, default=None,
+                        help="runs of the sweep per worker count, interleaved (default 3, quick 1)")
     parser.add_argument("--long-steps", type=int, default=None, help="steps of the long episode (default 100000, quick 200)")
     parser.add_argument("--seed", type=int, default=0, help="the scenes' seed")
     parser.add_argument("--reset-limit", type=float, default=None,
@@ -860,6 +894,7 @@ def main(argv: list[str] | None = None) -> int:
     budget = args.budget if args.budget is not None else (0.02 if quick else 1.0)
     log_repeats = args.log_repeats or (1 if quick else 7)
     sweep_seeds = args.sweep_seeds or (2 if quick else 20)
+    sweep_repeats = args.sweep_repeats or (1 if quick else 3)
     long_steps = args.long_steps or (200 if quick else 100_000)
     reset_limit = args.reset_limit if args.reset_limit is not None else (5.0 if quick else 120.0)
     started = time.perf_counter()
@@ -873,6 +908,7 @@ def main(argv: list[str] | None = None) -> int:
         "machine": machine(),
         "options": {"quick": quick, "sizes": list(sizes), "max_repeats": hi, "min_repeats": lo,
                     "budget_s": budget, "log_repeats": log_repeats, "sweep_seeds": sweep_seeds,
+                    "sweep_repeats": sweep_repeats,
                     "long_steps": long_steps, "reset_limit_s": reset_limit, "seed": args.seed, "scenes": scene_source()[3]},
     }
     with tempfile.TemporaryDirectory(prefix="bench_") as tmp, \
@@ -895,7 +931,8 @@ def main(argv: list[str] | None = None) -> int:
         result["logging"] = logging_cost(log_repeats, tmp)
         targets += [target("logged / unlogged episode", r["planner"], r["ratio"]) for r in result["logging"]]
         progress("4. sweep throughput")
-        result["sweep"] = sweep_throughput(sweep_seeds, tmp, diagnose=not quick, log=progress)
+        result["sweep"] = sweep_throughput(sweep_seeds, tmp, diagnose=not quick, repeats=sweep_repeats,
+                                           compare=not quick, log=progress)
         targets.append(target("sweep speed-up, 2 vs 1 workers", f"{result['sweep']['jobs']} jobs",
                               result["sweep"]["speedup"]))
         progress("5. long episode")

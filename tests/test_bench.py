@@ -96,7 +96,9 @@ def test_logging_sweep_and_long_episode(report):
         assert set(r) == LOG_KEYS and all(positive(r[k]) for k in ("steps", "unlogged_ms", "logged_ms", "ratio"))
         assert math.isfinite(r["log_us_per_step"])  # a difference of two timings: may be negative
     sweep = report["sweep"]
-    assert [r["workers"] for r in sweep["runs"]] == [1, 2]
+    assert [(r["workers"], r["repeat"]) for r in sweep["runs"]] == [(1, 0), (2, 0)]  # quick: one run each
+    assert sweep["joblib"] is None and positive(sweep["speedup_median"])
+    assert sweep["best_s"] == {"1": sweep["runs"][0]["seconds"], "2": sweep["runs"][1]["seconds"]}
     assert positive(sweep["jobs"]) and positive(sweep["speedup"])
     for r in sweep["runs"]:
         assert all(positive(r[k]) for k in ("seconds", "episodes_per_s", "cpu_s", "cores_used", "mean_job_s",
@@ -115,8 +117,10 @@ def test_the_sweep_diagnosis_renders(report):
     overhead = {"python_start_s": 0.05, "import_research_run_s": 0.4, "import_rerun_s": 0.5,
                 "sweep_of_one_job_s": both, "sweep_of_one_job_cpu_s": both, "per_job_s": both,
                 "per_job_cpu_s": both, "in_process": in_process, "per_job_overhead_cpu_s": 0.1, "ideal_speedup": 1.8}
-    text = render({**report, "sweep": {**report["sweep"], "overhead": overhead}})
+    joblib = {"command": "-m research.run -m hydra/launcher=joblib", "runs": report["sweep"]["runs"], "speedup": 1.23}
+    text = render({**report, "sweep": {**report["sweep"], "overhead": overhead, "joblib": joblib}})
     assert "Where the time goes" in text and "1.80" in text
+    assert "speed-up 2 vs 1 workers through joblib: 1.23" in text
 
 
 def test_compile_cost_is_measured_apart_from_the_steps(report):
