@@ -19,7 +19,7 @@ machine, and prints as markdown (and writes as JSON, atomically):
    MVVO (vo_mv, iapf_mvvo in MVVO mode) / ORCA at 100 and 1000 (<= 2),
    cost(10000) / cost(1000) per planner (< 10).
 3. ``logging``: the paper's 5.1 episode (two_static) with iapf, iapf_sa and
-   iapf_mvvo, fully logged vs not logged (median over repeats after one
+   iapf_mvvo, fully logged vs not logged (median over repeats, the two interleaved, after one
    warm-up of each): ratio (<= 3) and the logging cost per step [us].
 4. ``sweep``: episodes per second of one Hydra multirun through
    ``hydra/launcher=local`` (research's process pool) with 1 and 2 workers,
@@ -401,12 +401,16 @@ def logging_cost(repeats: int, tmp: Path) -> list:
     rows = []
     for name in LOG_PLANNERS:
         cfg = compose_run_config([f"scenario={LOG_SCENARIO}", f"planner={name}"])
-        times = {}
-        for logged in (False, True):
-            out = tmp / f"{name}.rrd" if logged else None
-            episode_seconds(cfg, out)  # warm-up
-            runs = [episode_seconds(cfg, out) for _ in range(repeats)]
-            times[logged], steps = float(np.median([s for s, _ in runs])), runs[0][1]
+        out = tmp / f"{name}.rrd"
+        episode_seconds(cfg, None), episode_seconds(cfg, out)  # warm-up
+        # interleaved: a burst of other work on the machine slows one episode
+        # of each kind, not several of one kind
+        runs = {False: [], True: []}
+        for _ in range(repeats):
+            for logged in (False, True):
+                runs[logged].append(episode_seconds(cfg, out if logged else None))
+        times = {logged: float(np.median([s for s, _ in r])) for logged, r in runs.items()}
+        steps = runs[False][0][1]
         rows.append({
             "planner": name, "steps": steps, "unlogged_ms": times[False] * 1e3, "logged_ms": times[True] * 1e3,
             "ratio": times[True] / times[False], "log_us_per_step": (times[True] - times[False]) / steps * 1e6,
