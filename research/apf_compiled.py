@@ -143,3 +143,16 @@ def field_step(obs: Observation, gains: GainsConfig) -> tuple[np.ndarray, Forces
     )
     forces = Forces(attractive=np.array([ax, ay]), repulsive=np.array([rx, ry]))
     return _command(ax + rx, ay + ry, obs.max_speed, gains), forces
+
+
+def warm_up() -> None:
+    """``research.vo_compiled.warm_up`` and the compiled field, command and
+    collision check once each (numba loads their machine code, or compiles
+    it on a fresh checkout)."""
+    from research import vo_compiled
+    from research.perf_scenes import scene
+
+    vo_compiled.warm_up()
+    obs, _ = scene(10, moving=True, seed=0)
+    field_and_collision(obs, GainsConfig(), 0.0)
+    field_step(obs, GainsConfig())

@@ -30,9 +30,11 @@ machine, and prints as markdown (and writes as JSON, atomically):
    start-up, the episode itself, its log).
 5. ``long_episode``: peak RSS [KiB] and .rrd size of one fully logged
    ``--long-steps`` episode among 1000 static discs, in a subprocess (< 1 GiB).
-6. ``compile``: the one-off cost of the numba-compiled MV decision
-   (research.vo_compiled): import plus first call in a fresh process with
-   an empty numba cache (compiling), and again with that cache (loading).
+6. ``compile``: the one-off cost of the numba-compiled code (the MV
+   decision and the log's velocity picture, research.vo_compiled; the IAPF
+   field, research.apf_compiled): import plus one call of every entry point
+   (``apf_compiled.warm_up``) in a fresh process with an empty numba cache
+   (compiling), and again with that cache (loading).
    Planner steps above are timed after it, so they never include it.
 7. ``machine``: CPU, cores, RAM, Python, numpy, numba, rerun, pyrvo, git commit.
 
@@ -633,15 +635,8 @@ def long_episode(steps: int, tmp: Path) -> dict:
 COMPILE_PROBE = """
 import time
 t0 = time.perf_counter()
-from research import vo_compiled
-from research.perf_scenes import scene
-from research.config import VOConfig
-obs, _ = scene(10, moving=True, seed=0)
-c = VOConfig()
-vo_compiled.max_velocity(obs.position, obs.goal, obs.velocity, obs.max_speed, obs.max_accel, obs.dt, obs.radius,
-    obs.obstacle_centers, obs.obstacle_radii, obs.obstacle_velocities, horizon=c.horizon, margin=c.margin,
-    half_angle=c.half_angle, widen_step=c.widen_step, accept_stop=c.accept_stop, n_headings=c.n_headings,
-    n_speeds=c.n_speeds)
+from research import apf_compiled
+apf_compiled.warm_up()  # every compiled entry point once (research.vo_compiled's too)
 print(time.perf_counter() - t0)
 """
 
@@ -850,7 +845,7 @@ def render(result: dict) -> str:
               "", f"- outcome {e['outcome']}, {e['seconds']:.1f} s",
               f"- peak RSS {e['peak_rss_kib'] / 1024:.0f} MiB, .rrd {e['rrd_bytes'] / 2**20:.1f} MiB", ""]
     c = result.get("compile")
-    lines += ["## Compile cost of the numba MV decision (research.vo_compiled)", ""]
+    lines += ["## Compile cost of the numba code (research.vo_compiled, research.apf_compiled)", ""]
     if c is None:
         lines += ["- numba not installed: the VO planners run the numpy reference", ""]
     else:
@@ -918,7 +913,7 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="bench_") as tmp, \
             initialize_config_dir(version_base="1.3", config_dir=str(CONF)):
         tmp = Path(tmp)
-        progress("0. compile cost of the numba MV decision")
+        progress("0. compile cost of the numba code")
         result["compile"] = compile_cost(tmp)
         progress("1. planner steps")
         result["step_cost"], result["skipped"], result["skipped_cells"] = step_costs(

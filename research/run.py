@@ -104,6 +104,21 @@ def run(cfg: RunConfig, out_dir: Path, config_yaml: str) -> dict:
     return metrics
 
 
+def warm_up() -> None:
+    """Load what a job would otherwise load in its first episode: rerun
+    (``research.recording``) and the numba-compiled planner code from its
+    on-disk cache (compiled on a fresh checkout). ``hydra/launcher=local``
+    names it as the launcher's ``warm_up``: each worker runs it as it
+    starts, while the launching process still checks the sweep's configs."""
+    import research.recording  # noqa: F401  (imports rerun)
+
+    try:
+        from research import apf_compiled
+    except ImportError:  # no numba: every planner runs on numpy
+        return
+    apf_compiled.warm_up()
+
+
 def summary_line(m: dict) -> str:
     t = f"{m['time_to_goal']:.2f} s" if m["time_to_goal"] is not None else f"(ran {m['sim_time']:.2f} s)"
     clear = "n/a" if m["min_clearance"] is None else f"{m['min_clearance']:.3f} m"

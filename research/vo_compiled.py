@@ -1240,3 +1240,24 @@ def picture(position, v_current, max_speed: float, max_accel: float, dt: float, 
     p, v = _vec(position), _vec(v_current)
     return _picture(p[0], p[1], v[0], v[1], float(max_speed), float(max_accel), float(dt), float(robot_radius), c, r,
                     u, float(horizon), float(margin), int(n_headings), int(n_speeds))
+
+
+def warm_up() -> None:
+    """Call every entry point once, on a small seeded scene (10 moving discs,
+    the default VO settings): numba then loads their machine code from its
+    on-disk cache, or compiles it on a fresh checkout, here instead of in
+    the first step that needs it. research's sweep launcher runs it in each
+    worker as the worker starts (``research.run.warm_up``)."""
+    from research.config import VOConfig
+    from research.perf_scenes import scene
+
+    obs, _ = scene(10, moving=True, seed=0)
+    c = VOConfig()
+    disc = (obs.position, obs.radius, obs.obstacle_centers, obs.obstacle_radii, obs.obstacle_velocities)
+    max_velocity(obs.position, obs.goal, obs.velocity, obs.max_speed, obs.max_accel, obs.dt, obs.radius,
+                 *disc[2:], horizon=c.horizon, margin=c.margin, half_angle=c.half_angle, widen_step=c.widen_step,
+                 accept_stop=c.accept_stop, n_headings=c.n_headings, n_speeds=c.n_speeds)
+    time_to_collision(obs.velocity, *disc, c.margin)
+    in_union(obs.velocity, *disc, c.margin, c.horizon)
+    picture(obs.position, obs.velocity, obs.max_speed, obs.max_accel, obs.dt, obs.radius, *disc[2:],
+            horizon=c.horizon, margin=c.margin, n_headings=c.n_headings, n_speeds=c.n_speeds)

@@ -66,6 +66,37 @@ def test_jobs_run_on_separate_workers_in_every_start_method(app, method):
     assert all(d["parent"] not in workers for d in done.values())
 
 
+WARM = """
+import os, sys
+def mark():
+    with open(os.path.join(os.path.dirname(__file__), "out", f"warm_{os.getpid()}"), "w"):
+        pass
+def fail():
+    raise RuntimeError("no luck warming up")
+"""
+
+
+@pytest.mark.parametrize("method", ["fork", "spawn"])
+def test_each_worker_warms_up_once_before_its_jobs(app, method):
+    run, outputs, tmp = app
+    (tmp / "warm.py").write_text(WARM)
+    r = run("hydra.launcher.n_jobs=2", f"hydra.launcher.start_method={method}", "hydra.launcher.warm_up=warm.mark",
+            "x=range(0,6)")
+    assert r.returncode == 0, r.stderr[-3000:]
+    warmed = {int(p.name.split("_")[1]) for p in (tmp / "out").glob("warm_*")}
+    assert len(list((tmp / "out").glob("warm_*"))) == 2
+    assert warmed == {d["pid"] for d in outputs().values()}  # the very workers that ran the jobs
+
+
+def test_a_failing_warm_up_is_reported_and_the_jobs_still_run(app):
+    run, outputs, tmp = app
+    (tmp / "warm.py").write_text(WARM)
+    r = run("hydra.launcher.n_jobs=2", "hydra.launcher.warm_up=warm.fail", "x=range(0,4)")
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "hydra.launcher.warm_up=warm.fail failed" in r.stdout + r.stderr and "no luck warming up" in r.stdout + r.stderr
+    assert sorted(outputs()) == [0, 1, 2, 3]
+
+
 def test_one_worker_runs_the_jobs_in_the_launching_process(app):
     run, outputs, _ = app
     r = run("hydra.launcher.n_jobs=1", "x=range(0,3)")
@@ -104,8 +135,10 @@ def test_results_come_back_in_job_order(app, monkeypatch):
             time.sleep(0.3 if idx == 0 else 0.0)  # the first job finishes last
             return idx
 
-        ppl._run_pool.__globals__["execute_job"] = fake
-        print(ppl._run_pool((None, None, None), "fork", 2, [["a=0"], ["a=1"], ["a=2"], ["a=3"]], 10))
+        ppl.run_jobs.__globals__["execute_job"] = fake
+        pool = ppl.start_pool((None, None, None), "fork", 2)
+        print(ppl.run_jobs(pool, [["a=0"], ["a=1"], ["a=2"], ["a=3"]], 10))
+        pool.shutdown()
     '''))
     r = subprocess.run([sys.executable, str(probe)], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr

@@ -158,3 +158,33 @@ assert "numba" not in sys.modules and "research.vo_compiled" not in sys.modules,
 """
     proc = subprocess.run([sys.executable, "-c", script], cwd=ROOT, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
+
+
+def test_the_sweep_warm_up_loads_everything_a_logged_mvvo_run_calls():
+    """research.run.warm_up (each sweep worker runs it as it starts) leaves
+    nothing for a logged IAPF-MVVO run to load or compile: no compiled
+    function gets a new signature in the run, and rerun is imported."""
+    pytest.importorskip("numba")
+    script = """
+import sys, tempfile
+from pathlib import Path
+from numba.core.registry import CPUDispatcher
+from research import run as r
+r.warm_up()
+assert "rerun" in sys.modules
+from research import apf_compiled, vo_compiled
+dispatchers = {f"{m.__name__}.{k}": d for m in (apf_compiled, vo_compiled) for k, d in vars(m).items()
+               if isinstance(d, CPUDispatcher)}
+before = {k: len(d.signatures) for k, d in dispatchers.items()}
+from tests.conftest import compose_run
+_, cfg = compose_run(["scenario=two_static", "planner=iapf_mvvo"])
+m = r.run(cfg, Path(tempfile.mkdtemp()), "warm-up test")
+assert m["mode_switches"] >= 1, m  # the run reached MVVO mode
+after = {k: len(d.signatures) for k, d in dispatchers.items()}
+new = {k: (before[k], after[k]) for k in before if after[k] != before[k]}
+assert not new, new
+print("entry points warmed:", sum(1 for v in before.values() if v))
+"""
+    proc = subprocess.run([sys.executable, "-c", script], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert int(proc.stdout.split("entry points warmed:")[1]) >= 4

@@ -50,8 +50,11 @@ def start_method(requested: Optional[str]) -> str:
     return requested
 
 
-def _init_worker(state: Any) -> None:
-    """A worker's start: Hydra's state, unpickled unless the worker is a fork."""
+def _init_worker(state: Any, warm_up: Optional[str] = None) -> None:
+    """A worker's start: Hydra's state, unpickled unless the worker is a
+    fork; then ``warm_up`` (a dotted path to a function of no arguments), if
+    any. A warm-up that fails is logged and the worker goes on: it only
+    moves work a job would do anyway to the worker's start."""
     global _STATE, _PICKLED
     from hydra.core.singleton import Singleton
 
@@ -62,6 +65,18 @@ def _init_worker(state: Any) -> None:
     else:
         hydra_context, config, task_function = state
     _STATE = (hydra_context, config, task_function)
+    if warm_up:
+        try:
+            from hydra.utils import get_method
+
+            get_method(warm_up)()
+        except Exception as err:  # noqa: BLE001  reported, never fatal
+            log.warning(f"hydra.launcher.warm_up={warm_up} failed in worker {os.getpid()}: {type(err).__name__}: {err}")
+
+
+def _started() -> int:
+    """A task that returns once its worker has started (and warmed up)."""
+    return os.getpid()
 
 
 def execute_job(idx: int, overrides: Sequence[str]) -> JobReturn | bytes:
@@ -105,29 +120,42 @@ def _sendable(ret: JobReturn) -> JobReturn:
     return ret
 
 
-def _run_pool(state: Any, method: str, workers: int, job_overrides: Sequence[Sequence[str]],
-              initial_job_idx: int) -> list[JobReturn]:
+def start_pool(state: Any, method: str, workers: int, warm_up: Optional[str] = None):
+    """``workers`` processes, started now: each gets ``state`` and runs
+    ``warm_up`` while the launching process goes on (Hydra's sweeper checks
+    the sweep's configs between the launcher's setup and its first launch)."""
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
-    from concurrent.futures.process import BrokenProcessPool
 
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context(method),
-                               initializer=_init_worker, initargs=(state,))
+                               initializer=_init_worker, initargs=(state, warm_up))
+    # the first submission starts every worker (fork: all at once; other
+    # methods: one per submission while there are fewer than ``workers``)
+    for _ in range(workers):
+        pool.submit(_started)
+    return pool
+
+
+def run_jobs(pool, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> list[JobReturn]:
+    """Every job on ``pool``, its ``JobReturn`` in the jobs' order. Shuts the
+    pool down (without waiting) when a worker dies or the launching process
+    is interrupted; the error names the jobs that did not finish."""
+    from concurrent.futures.process import BrokenProcessPool
+
     try:
         futures = [pool.submit(execute_job, initial_job_idx + i, list(o)) for i, o in enumerate(job_overrides)]
         results = []
-        for i, future in enumerate(futures):
+        for future in futures:
             try:
                 result = future.result()
-                results.append(pickle.loads(result) if isinstance(result, bytes) else result)
             except BrokenProcessPool as err:
                 unfinished = [f"#{initial_job_idx + j} {' '.join(job_overrides[j])}"
                               for j, f in enumerate(futures) if not (f.done() and f.exception() is None)]
                 raise RuntimeError(
                     f"a sweep worker process died (killed, or out of memory?); {len(unfinished)} job(s) did not "
                     f"finish: " + "; ".join(unfinished)) from err
+            results.append(pickle.loads(result) if isinstance(result, bytes) else result)
     except BaseException:
         pool.shutdown(wait=False, cancel_futures=True)
         raise
-    pool.shutdown(wait=True)
     return results

@@ -19,6 +19,11 @@ class ProcessPoolLauncherConf:
     # numpy, research, no pickled state) and "spawn" elsewhere; "forkserver"
     # and "spawn" send Hydra's state to each worker once, pickled.
     start_method: Optional[str] = None
+    # A function of no arguments (dotted path) each worker runs once as it
+    # starts, e.g. to import what every job needs; null: none. Workers start
+    # with the launcher's setup, so the warm-up overlaps the sweeper's check
+    # of the sweep's configs. A warm-up that raises is logged, not fatal.
+    warm_up: Optional[str] = None
 
 
 ConfigStore.instance().store(

@@ -29,6 +29,7 @@ naming the jobs that did not finish.
 
 from __future__ import annotations
 
+import weakref
 from pathlib import Path
 from typing import Optional, Sequence
 
@@ -39,42 +40,67 @@ from omegaconf import DictConfig
 
 
 class ProcessPoolLauncher(Launcher):
-    def __init__(self, n_jobs: int = -1, start_method: Optional[str] = None) -> None:
+    def __init__(self, n_jobs: int = -1, start_method: Optional[str] = None, warm_up: Optional[str] = None) -> None:
+        from ._core import start_method as resolve
+
         self.n_jobs = n_jobs
-        self.start_method = start_method
+        self.start_method = resolve(start_method)
+        self.warm_up = warm_up
         self.config: Optional[DictConfig] = None
         self.task_function: Optional[TaskFunction] = None
         self.hydra_context: Optional[HydraContext] = None
+        self.pool = None
 
     def setup(self, *, hydra_context: HydraContext, task_function: TaskFunction, config: DictConfig) -> None:
+        """Keep Hydra's state and start the workers now (unless n_jobs
+        resolves to 1): they start and warm up while the sweeper checks the
+        sweep's configs."""
+        import sys
+
+        from ._core import start_pool, worker_count
+
         self.config = config
         self.task_function = task_function
         self.hydra_context = hydra_context
+        self.workers = worker_count(self.n_jobs, sys.maxsize)
+        if self.workers > 1 and self.pool is None:
+            self.pool = start_pool(self._state(), self.start_method, self.workers, self.warm_up)
+            weakref.finalize(self, self.pool.shutdown, wait=True, cancel_futures=True)
+
+    def _state(self):
+        state = (self.hydra_context, self.config, self.task_function)
+        if self.start_method == "fork":
+            return state  # a forked worker has it in its memory
+        from hydra.core.singleton import Singleton
+        from joblib.externals import cloudpickle
+
+        return cloudpickle.dumps((*state, Singleton.get_state()))
 
     def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> Sequence[JobReturn]:
-        from hydra.core.singleton import Singleton
         from hydra.core.utils import configure_log, filter_overrides, setup_globals
 
-        from ._core import _init_worker, _run_pool, execute_job, log, start_method, worker_count
+        from ._core import _init_worker, execute_job, log, run_jobs, start_pool
 
         assert self.config is not None and self.task_function is not None and self.hydra_context is not None
-        workers = worker_count(self.n_jobs, len(job_overrides))
-        method = start_method(self.start_method)
         setup_globals()
         configure_log(self.config.hydra.hydra_logging, self.config.hydra.verbose)
         sweep_dir = Path(str(self.config.hydra.sweep.dir))
         sweep_dir.mkdir(parents=True, exist_ok=True)
-        how = "in this process" if workers == 1 else f"on {workers} worker processes ({method})"
+        if self.workers == 1:
+            how = "in this process"
+        else:
+            how = f"on {min(self.workers, len(job_overrides))} worker processes ({self.start_method})"
         log.info(f"Launching {len(job_overrides)} jobs {how}, sweep output dir : {sweep_dir}")
         for idx, overrides in enumerate(job_overrides):
             log.info("\t#{} : {}".format(initial_job_idx + idx, " ".join(filter_overrides(overrides))))
 
-        state = (self.hydra_context, self.config, self.task_function)
-        if workers == 1:
-            _init_worker(state)
+        if self.workers == 1:
+            _init_worker((self.hydra_context, self.config, self.task_function))
             return [execute_job(initial_job_idx + i, o) for i, o in enumerate(job_overrides)]
-        if method != "fork":
-            from joblib.externals import cloudpickle
-
-            state = cloudpickle.dumps((*state, Singleton.get_state()))
-        return _run_pool(state, method, workers, job_overrides, initial_job_idx)
+        if self.pool is None:  # an earlier batch broke it
+            self.pool = start_pool(self._state(), self.start_method, self.workers, self.warm_up)
+        try:
+            return run_jobs(self.pool, job_overrides, initial_job_idx)
+        except BaseException:
+            self.pool = None  # shut down by run_jobs; a later batch starts a new one
+            raise

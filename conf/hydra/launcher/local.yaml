@@ -7,3 +7,6 @@ defaults:
   - process_pool
 
 n_jobs: -1
+# run in each worker as it starts, while the sweep's configs are checked:
+# rerun and the compiled planner code, loaded once per worker
+warm_up: research.run.warm_up
