@@ -642,7 +642,7 @@ print(time.perf_counter() - t0)
 
 
 def compile_cost(tmp: Path) -> dict | None:
-    """[s] import + first MV call of research.vo_compiled in a fresh process,
+    """[s] import + one call of every compiled entry point in a fresh process,
     with an empty numba cache (cold: compiles) and then with that cache
     (warm: loads); None when numba is not installed."""
     if _version("numba") is None:
