@@ -538,9 +538,9 @@ def sweep_throughput(seeds: int, tmp: Path, diagnose: bool, repeats: int = 3, co
 def sweep_overhead(seeds: int, runs: list, tmp: Path) -> dict:
     """Where the sweep's time goes, in CPU time as well as wall time (the
     CPU time does not grow when other work takes the cores). A sweep of one
-    job per worker count is the fixed start-up (Python, Hydra, imports; with
-    2 workers also forking the worker processes; with 1 worker the launcher
-    runs the jobs in the launching process). The rest of a sweep, divided by its other jobs, is the cost
+    job per worker count is the fixed start-up (Python, Hydra, imports, the
+    first job's loading of rerun and numba's cache; the launcher runs a sweep
+    of one job in the launching process, whatever n_jobs). The rest of a sweep, divided by its other jobs, is the cost
     of one job, set against the same job in this process. ``ideal_speedup``:
     what these CPU costs allow on two free cores."""
     jobs = 2 * seeds
@@ -813,7 +813,7 @@ def render(result: dict) -> str:
             f"- start-up, a sweep of one job: {o['sweep_of_one_job_s']['1']:.2f} s wall, "
             f"{o['sweep_of_one_job_cpu_s']['1']:.2f} s CPU with 1 worker (the jobs run in the launching "
             f"process); {o['sweep_of_one_job_s']['2']:.2f} s wall, {o['sweep_of_one_job_cpu_s']['2']:.2f} s CPU with "
-            f"2 (one worker process forked: a sweep of one job needs no more). Python starts in {o['python_start_s']:.2f} s, import research.run "
+            f"2 (a sweep of one job runs in the launching process whatever n_jobs). Python starts in {o['python_start_s']:.2f} s, import research.run "
             f"takes {o['import_research_run_s']:.2f} s, and the first logged job imports rerun: "
             f"{o['import_rerun_s']:.2f} s",
             f"- each further job: {o['per_job_s']['1']:.3f} s wall, {o['per_job_cpu_s']['1']:.3f} s CPU with 1 "

@@ -174,3 +174,16 @@ def test_an_unpicklable_job_error_comes_back_as_text():
     assert "Unpicklable (not picklable)" in str(sent._return_value) and "held a lambda" in str(sent._return_value)
     ok = JobReturn(status=JobStatus.COMPLETED, _return_value=5)
     assert ppl._sendable(ok)._return_value == 5
+
+
+def test_a_sweep_smaller_than_n_jobs_starts_one_worker_per_job(app):
+    run, outputs, tmp = app
+    (tmp / "warm.py").write_text(WARM)
+    r = run("hydra.launcher.n_jobs=4", "hydra.launcher.warm_up=warm.mark", "x=range(0,3)")
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "Launching 3 jobs on 3 worker processes" in r.stdout + r.stderr
+    assert len(list((tmp / "out").glob("warm_*"))) == 3  # no idle fourth worker warmed up
+    r = run("hydra.launcher.n_jobs=4", "hydra.launcher.warm_up=warm.mark", "x=7")
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "Launching 1 jobs in this process" in r.stdout + r.stderr
+    assert outputs()[7]["pid"] not in {d["pid"] for x, d in outputs().items() if x != 7}

@@ -62,7 +62,7 @@ class ProcessPoolLauncher(Launcher):
         self.config = config
         self.task_function = task_function
         self.hydra_context = hydra_context
-        self.workers = worker_count(self.n_jobs, sys.maxsize)
+        self.workers = worker_count(self.n_jobs, _sweep_size(config) or sys.maxsize)
         if self.workers > 1 and self.pool is None:
             self.pool = start_pool(self._state(), self.start_method, self.workers, self.warm_up)
             weakref.finalize(self, self.pool.shutdown, wait=True, cancel_futures=True)
@@ -104,3 +104,15 @@ class ProcessPoolLauncher(Launcher):
         except BaseException:
             self.pool = None  # shut down by run_jobs; a later batch starts a new one
             raise
+
+
+def _sweep_size(config: DictConfig) -> Optional[int]:
+    """The jobs the sweep will launch, when it can be told from its config
+    (research.progress.sweep_size: the basic sweeper's grid, Optuna's
+    n_trials), so a sweep of fewer jobs than cores starts fewer workers."""
+    try:
+        from research.progress import sweep_size
+    except ImportError:
+        return None
+    return sweep_size(config)
+
