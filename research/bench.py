@@ -787,7 +787,7 @@ def render(result: dict) -> str:
     lines.append("")
 
     lines += [f"## Logging cost: the 5.1 episode ({LOG_SCENARIO}), median of {result['options']['log_repeats']} "
-              "after a warm-up", "",
+              "after a warm-up, logged and unlogged interleaved", "",
               "| planner | steps | unlogged [ms] | logged [ms] | logged / unlogged | logging [us / step] |",
               "|---|---|---|---|---|---|"]
     for r in result["logging"]:
