@@ -90,6 +90,44 @@ def test_a_killed_job_leaves_the_other_runs_of_its_sweep_intact(tmp_path):
     assert find_runs(sweep) == [done]
 
 
+def test_ctrl_c_stops_a_parallel_sweep_and_its_workers_keeping_finished_runs(tmp_path):
+    """SIGINT to the sweep's process group (what Ctrl-C sends): the launching
+    process and research's process-pool workers stop within seconds, the
+    interrupted episode removes its partial log, the finished run stays."""
+    sweep = tmp_path / "sweep"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "research.run", "-m", "hydra/launcher=local", "hydra.launcher.n_jobs=2",
+         "scenario=gravity_imbalance", "planner=apf,iapf", "sim.stuck_window=1e9", "scenario.max_time=1e5",
+         "sim.max_steps=10000000", "log.chunk_steps=500", "scenario.goal.position=[1e4,0.0]",
+         f"hydra.sweep.dir={sweep}", "hydra.sweep.subdir=${planner.name}"],
+        cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),  # not ignored, as in a terminal
+    )
+    try:
+        assert wait_for(lambda: (sweep / "iapf" / "episode.rrd.partial").exists()
+                        and (sweep / "apf" / "metrics.json").exists())
+        os.killpg(proc.pid, signal.SIGINT)
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode != 0
+    # no process of the sweep is left (its workers were in its process group)
+    assert wait_for(lambda: not _group_alive(proc.pid), timeout=10)
+    assert not (sweep / "iapf" / "episode.rrd.partial").exists() and not (sweep / "iapf" / "episode.rrd").exists()
+    assert find_runs(sweep) == [sweep / "apf" / "episode.rrd"]
+    assert rrd("verify", str(sweep / "apf" / "episode.rrd")).returncode == 0
+
+
+def _group_alive(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
 SAME = ["scenario=two_static", "planner=iapf_sa", "seed=3", "scenario.max_time=40"]
 
 
