@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 import os
 import pickle
+import signal
 from typing import Any, Optional, Sequence
 
 from hydra.core.utils import JobReturn
@@ -25,6 +26,8 @@ _STATE: Optional[tuple] = None
 # cloudpickle too (a job's config holds Hydra's schema dataclasses, which
 # Hydra's plugin scan may have imported a second time in such a worker)
 _PICKLED = False
+# True in a pool worker (not in the launching process running jobs itself)
+_IN_WORKER = False
 
 
 def worker_count(n_jobs: int, jobs: int) -> int:
@@ -50,11 +53,9 @@ def start_method(requested: Optional[str]) -> str:
     return requested
 
 
-def _init_worker(state: Any, warm_up: Optional[str] = None) -> None:
-    """A worker's start: Hydra's state, unpickled unless the worker is a
-    fork; then ``warm_up`` (a dotted path to a function of no arguments), if
-    any. A warm-up that fails is logged and the worker goes on: it only
-    moves work a job would do anyway to the worker's start."""
+def set_state(state: Any) -> None:
+    """Hydra's state for ``execute_job``: (hydra_context, config,
+    task_function), or those and the singletons' state pickled."""
     global _STATE, _PICKLED
     from hydra.core.singleton import Singleton
 
@@ -65,6 +66,19 @@ def _init_worker(state: Any, warm_up: Optional[str] = None) -> None:
     else:
         hydra_context, config, task_function = state
     _STATE = (hydra_context, config, task_function)
+
+
+def _init_worker(state: Any, warm_up: Optional[str] = None) -> None:
+    """A worker's start: Hydra's state (``set_state``); then ``warm_up`` (a
+    dotted path to a function of no arguments), if any. A warm-up that fails
+    is logged and the worker goes on: it only moves work a job would do
+    anyway to the worker's start. An idle worker ignores Ctrl-C (the
+    launching process handles it); a job takes it (``execute_job``), so its
+    episode cleans up as in a plain run."""
+    global _IN_WORKER
+    _IN_WORKER = True
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    set_state(state)
     if warm_up:
         try:
             from hydra.utils import get_method
@@ -82,13 +96,25 @@ def _started() -> int:
 def execute_job(idx: int, overrides: Sequence[str]) -> JobReturn | bytes:
     """One job, as hydra_joblib_launcher's ``execute_job`` runs it (its
     ``JobReturn``, pickled by cloudpickle in a worker that was sent its
-    state pickled)."""
+    state pickled). In a worker, Ctrl-C interrupts the job (KeyboardInterrupt)
+    while it runs and is ignored between jobs."""
+
+    assert _STATE is not None, "the worker was not initialised"
+    hydra_context, config, task_function = _STATE
+    if not _IN_WORKER:
+        return _execute(idx, overrides, hydra_context, config, task_function)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        return _execute(idx, overrides, hydra_context, config, task_function)
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _execute(idx, overrides, hydra_context, config, task_function):
     from hydra.core.hydra_config import HydraConfig
     from hydra.core.utils import run_job, setup_globals
     from omegaconf import open_dict
 
-    assert _STATE is not None, "the worker was not initialised"
-    hydra_context, config, task_function = _STATE
     setup_globals()
     sweep_config = hydra_context.config_loader.load_sweep_config(config, list(overrides))
     with open_dict(sweep_config):
@@ -156,6 +182,31 @@ def run_jobs(pool, job_overrides: Sequence[Sequence[str]], initial_job_idx: int)
                     f"finish: " + "; ".join(unfinished)) from err
             results.append(pickle.loads(result) if isinstance(result, bytes) else result)
     except BaseException:
-        pool.shutdown(wait=False, cancel_futures=True)
+        stop_workers(pool)
         raise
     return results
+
+
+def stop_workers(pool, grace_s: float = 5.0, interrupt_s: float = 10.0) -> None:
+    """Cancel the jobs not started and stop the workers: those still alive
+    after ``grace_s`` (a Ctrl-C in a terminal reaches the workers too, and
+    their jobs stop by themselves) get a SIGINT, which interrupts their job
+    as in a plain run; those alive ``interrupt_s`` later are terminated."""
+    import time
+
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for wait_s, stop in ((grace_s, lambda p: os.kill(p.pid, signal.SIGINT)), (interrupt_s, lambda p: p.terminate())):
+        deadline = time.monotonic() + wait_s
+        for p in processes:
+            p.join(max(0.0, deadline - time.monotonic()))
+        alive = [p for p in processes if p.is_alive()]
+        if not alive:
+            return
+        for p in alive:
+            try:
+                stop(p)
+            except (ProcessLookupError, ValueError):
+                pass
+    for p in processes:
+        p.join(1.0)

@@ -79,7 +79,7 @@ class ProcessPoolLauncher(Launcher):
     def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> Sequence[JobReturn]:
         from hydra.core.utils import configure_log, filter_overrides, setup_globals
 
-        from ._core import _init_worker, execute_job, log, run_jobs, start_pool
+        from ._core import execute_job, log, run_jobs, set_state, start_pool
 
         assert self.config is not None and self.task_function is not None and self.hydra_context is not None
         setup_globals()
@@ -95,7 +95,7 @@ class ProcessPoolLauncher(Launcher):
             log.info("\t#{} : {}".format(initial_job_idx + idx, " ".join(filter_overrides(overrides))))
 
         if self.workers == 1:
-            _init_worker((self.hydra_context, self.config, self.task_function))
+            set_state((self.hydra_context, self.config, self.task_function))
             return [execute_job(initial_job_idx + i, o) for i, o in enumerate(job_overrides)]
         if self.pool is None:  # an earlier batch broke it
             self.pool = start_pool(self._state(), self.start_method, self.workers, self.warm_up)
