@@ -24,7 +24,8 @@ launcher's ``execute_job``, so job directories, ``.hydra/`` files, logging
 and callbacks are the same. Results come back in the order of the jobs. A
 job that raises is a failed ``JobReturn``, as in every Hydra launcher; a
 worker that dies (killed, out of memory) stops the sweep with an error
-naming the jobs that did not finish.
+naming the jobs that did not finish. Ctrl-C cancels the jobs not started and
+interrupts the running ones (idle workers ignore it; see ``_core.stop_workers``).
 """
 
 from __future__ import annotations
