@@ -163,9 +163,10 @@ def start_pool(state: Any, method: str, workers: int, warm_up: Optional[str] = N
 
 
 def run_jobs(pool, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> list[JobReturn]:
-    """Every job on ``pool``, its ``JobReturn`` in the jobs' order. Shuts the
-    pool down (without waiting) when a worker dies or the launching process
-    is interrupted; the error names the jobs that did not finish."""
+    """Every job on ``pool``, its ``JobReturn`` in the jobs' order. When a
+    worker dies or the launching process is interrupted, the workers are
+    stopped (``stop_workers``) and the error raised; for a dead worker it
+    names the jobs that did not finish."""
     from concurrent.futures.process import BrokenProcessPool
 
     try:
