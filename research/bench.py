@@ -479,17 +479,27 @@ def process_seconds(code: str, repeats: int = 3) -> float:
 
 def in_process_jobs(seeds: int, tmp: Path) -> dict:
     """Per job of the sweep's jobs run in this process, mean wall and CPU
-    time [s] of composing the job's config and of research.run.run
+    time [s] of composing the job's config as a sweep does
+    (research.sweep_compose, its merge kept) and of research.run.run
     (scenario drawn, episode, log, metrics), with the log and without it."""
+    from hydra.core.global_hydra import GlobalHydra
+    from omegaconf import open_dict, read_write
+
+    from research import sweep_compose
     from research.run import run
+
+    loader = GlobalHydra.instance().config_loader()
 
     times: dict[str, list] = {}
     for planner in ("iapf", "iapf_mvvo"):
         for seed in range(seeds):
             for logged in (True, False):
                 w0, c0 = time.perf_counter(), time.process_time()
-                cfg = compose_run_config(["family=random_clutter", f"planner={planner}", f"seed={seed}",
-                                          f"log.enabled={str(logged).lower()}"])
+                cfg = sweep_compose.compose(loader, "config", ["family=random_clutter", f"planner={planner}",
+                                                               f"seed={seed}", f"log.enabled={str(logged).lower()}"])
+                with read_write(cfg), open_dict(cfg):
+                    del cfg["hydra"]  # what a job's task function gets (hydra.core.utils.run_job)
+                cfg = to_run_config(cfg)
                 w1, c1 = time.perf_counter(), time.process_time()
                 run(cfg, tmp / f"{planner}_{seed}_{logged}", f"bench sweep {planner} {seed}")
                 w2, c2 = time.perf_counter(), time.process_time()
