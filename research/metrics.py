@@ -6,6 +6,7 @@ One function serves both the live episode and a trajectory read back from its
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -47,20 +48,39 @@ class PathBound:
 
 
 def path_bound(scenario) -> PathBound:
-    """The ``PathBound`` of a ``research.scenario.Scenario``."""
-    from research.optimal_path import shortest_path
-
+    """The ``PathBound`` of a ``research.scenario.Scenario``. Static scenes'
+    shortest paths are kept per process (``_shortest_path``): a sweep runs
+    the same scene once per planner, and the path takes 0.1-0.4 s among the
+    ~115 wall discs of the traps and corridor families."""
     start, goal, tol = scenario.start, scenario.goal, scenario.goal_tolerance
     straight = np.vstack([start, goal])
     if scenario.n_obstacles and np.any(scenario.obstacle_velocities != 0.0):
         return PathBound(max(float(np.linalg.norm(goal - start)) - tol, 0.0), "straight_line", straight)
+    inflated = scenario.obstacle_radii + scenario.robot_radius
+    found = _shortest_path(*(np.ascontiguousarray(a, dtype=np.float64).tobytes()
+                             for a in (start, goal, scenario.obstacle_centers, inflated)))
+    if isinstance(found, str):
+        return PathBound(None, "none", np.zeros((0, 2)), found)
+    length, waypoints = found
+    return PathBound(max(length - tol, 0.0), "shortest_path", waypoints.copy())
+
+
+@functools.lru_cache(maxsize=256)
+def _shortest_path(start: bytes, goal: bytes, centers: bytes, radii: bytes) -> tuple[float, np.ndarray] | str:
+    """``research.optimal_path.shortest_path`` of the arrays given by their
+    float64 bytes: (length [m], waypoints (K, 2) [m]), or why there is none."""
+    from research.optimal_path import shortest_path
+
+    def array(b: bytes, *shape: int) -> np.ndarray:
+        return np.frombuffer(b, dtype=np.float64).reshape(*shape)
+
     try:
-        sp = shortest_path(start, goal, scenario.obstacle_centers, scenario.obstacle_radii + scenario.robot_radius)
+        sp = shortest_path(array(start, 2), array(goal, 2), array(centers, -1, 2), array(radii, -1))
     except ValueError as err:
-        return PathBound(None, "none", np.zeros((0, 2)), str(err))
+        return str(err)
     if sp is None:
-        return PathBound(None, "none", np.zeros((0, 2)), "no collision-free path from start to goal")
-    return PathBound(max(sp.length - tol, 0.0), "shortest_path", sp.waypoints)
+        return "no collision-free path from start to goal"
+    return float(sp.length), np.array(sp.waypoints, dtype=np.float64)
 
 
 def compute_metrics(

@@ -68,6 +68,30 @@ def test_bound_is_none_when_the_goal_is_walled_in():
     assert b.length is None and b.kind == "none"
 
 
+def test_a_scene_s_bound_is_computed_once_per_process_and_handed_out_as_copies():
+    from research import metrics
+    from research.families import generate
+    from research.optimal_path import shortest_path
+
+    def traps(seed):
+        _, cfg = compose_run(["family=traps"])
+        return build_scenario(generate(cfg.family, seed))
+
+    sc = traps(3)
+    metrics._shortest_path.cache_clear()
+    first = path_bound(sc)
+    again = path_bound(sc)
+    info = metrics._shortest_path.cache_info()
+    assert (info.misses, info.hits) == (1, 1)
+    direct = shortest_path(sc.start, sc.goal, sc.obstacle_centers, sc.obstacle_radii + sc.robot_radius)
+    assert first.length == again.length == direct.length - sc.goal_tolerance
+    assert np.array_equal(first.waypoints, direct.waypoints)
+    first.waypoints[:] = 0.0  # a caller's copy: the next caller is unaffected
+    assert np.array_equal(path_bound(sc).waypoints, direct.waypoints)
+    other = traps(4)  # another scene is computed, not taken
+    assert path_bound(other).length != first.length and metrics._shortest_path.cache_info().misses == 2
+
+
 @pytest.mark.parametrize("scenario,planner", [("two_static", "iapf_mvvo"), ("two_static", "iapf_sa"),
                                               ("u_trap", "iapf_mvvo"), ("narrow_corridor", "iapf")])
 def test_ratios_are_never_below_the_physical_limit_and_match_the_log(tmp_path, scenario, planner):
