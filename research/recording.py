@@ -497,6 +497,7 @@ class Recorder:
             raise
         self._open = False
         os.replace(self.partial, self.path)
+        self._release()
 
     def abort(self) -> None:
         """Stop recording and delete the partial file (a run that raised)."""
@@ -506,6 +507,19 @@ class Recorder:
             self.rec.disconnect()
         finally:
             self.partial.unlink(missing_ok=True)
+            self._release()
+
+    def _release(self) -> None:
+        """Drop the recording stream and have rerun join its threads. rerun
+        0.41 keeps the batcher and sink threads of a dropped stream (two per
+        recording) until its orphaned recordings are cleaned up. The blueprint
+        stream that ``save(default_blueprint=...)`` creates inside rerun keeps
+        its two threads all the same (not reachable from here), so a process
+        that writes many logs still grows: measured over 40 IAPF-MVVO crowd
+        episodes in one process, 1.3 MB a logged episode with this against
+        1.9 MB without (research's sweep launcher recycles its workers)."""
+        self.rec = None
+        rr.bindings.flush_and_cleanup_orphaned_recordings()
 
     # -- one chunk ---------------------------------------------------------
 
