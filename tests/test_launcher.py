@@ -187,3 +187,24 @@ def test_a_sweep_smaller_than_n_jobs_starts_one_worker_per_job(app):
     assert r.returncode == 0, r.stderr[-3000:]
     assert "Launching 1 jobs in this process" in r.stdout + r.stderr
     assert outputs()[7]["pid"] not in {d["pid"] for x, d in outputs().items() if x != 7}
+
+
+def test_workers_are_replaced_after_jobs_per_worker_jobs(app):
+    run, outputs, tmp = app
+    (tmp / "warm.py").write_text(WARM)
+    r = run("hydra.launcher.n_jobs=2", "hydra.launcher.warm_up=warm.mark", "hydra.launcher.jobs_per_worker=2",
+            "x=range(0,9)")
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert sorted(outputs()) == list(range(9))  # every job ran, once
+    # 9 jobs, 4 per pool of two workers: three pools, each warmed up twice
+    assert len(list((tmp / "out").glob("warm_*"))) == 6
+    assert {d["pid"] for d in outputs().values()} <= {int(p.name.split("_")[1]) for p in (tmp / "out").glob("warm_*")}
+
+
+def test_jobs_per_worker_must_be_positive():
+    from hydra_plugins.research_launcher.process_pool_launcher import ProcessPoolLauncher
+
+    for bad in (0, -3, 2.5, True):
+        with pytest.raises(ValueError, match="hydra.launcher.jobs_per_worker"):
+            ProcessPoolLauncher(n_jobs=2, jobs_per_worker=bad)
+    assert ProcessPoolLauncher(n_jobs=2, jobs_per_worker=None).jobs_per_worker is None

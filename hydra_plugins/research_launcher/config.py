@@ -24,6 +24,12 @@ class ProcessPoolLauncherConf:
     # with the launcher's setup, so the warm-up overlaps the sweeper's check
     # of the sweep's configs. A warm-up that raises is logged, not fatal.
     warm_up: Optional[str] = None
+    # Jobs per worker before the pool is replaced by fresh workers [count];
+    # null: never. Bounds what a worker keeps from job to job: rerun 0.41
+    # keeps two threads and about 1.3 MB per log written, 0.3 GB per 200
+    # logged jobs. A replacement waits for the jobs in flight and warms the
+    # new workers up again (about 1 s), once per 200 jobs a worker.
+    jobs_per_worker: Optional[int] = 200
 
 
 ConfigStore.instance().store(

@@ -26,6 +26,10 @@ job that raises is a failed ``JobReturn``, as in every Hydra launcher; a
 worker that dies (killed, out of memory) stops the sweep with an error
 naming the jobs that did not finish. Ctrl-C cancels the jobs not started and
 interrupts the running ones (idle workers ignore it; see ``_core.stop_workers``).
+After ``jobs_per_worker`` jobs per worker, the pool is replaced by fresh
+workers (the jobs in flight finish first): memory a worker keeps from job to
+job is bounded, whatever keeps it (rerun 0.41 keeps two threads and about
+1.3 MB per log written).
 """
 
 from __future__ import annotations
@@ -41,12 +45,19 @@ from omegaconf import DictConfig
 
 
 class ProcessPoolLauncher(Launcher):
-    def __init__(self, n_jobs: int = -1, start_method: Optional[str] = None, warm_up: Optional[str] = None) -> None:
+    def __init__(self, n_jobs: int = -1, start_method: Optional[str] = None, warm_up: Optional[str] = None,
+                 jobs_per_worker: Optional[int] = 200) -> None:
         from ._core import start_method as resolve
 
+        if jobs_per_worker is not None and (isinstance(jobs_per_worker, bool) or not isinstance(jobs_per_worker, int)
+                                            or jobs_per_worker < 1):
+            raise ValueError(f"hydra.launcher.jobs_per_worker must be a positive number of jobs or null, "
+                             f"got {jobs_per_worker!r}")
         self.n_jobs = n_jobs
         self.start_method = resolve(start_method)
         self.warm_up = warm_up
+        self.jobs_per_worker = jobs_per_worker
+        self.jobs_on_pool = 0  # jobs the current pool has been given
         self.config: Optional[DictConfig] = None
         self.task_function: Optional[TaskFunction] = None
         self.hydra_context: Optional[HydraContext] = None
@@ -58,15 +69,21 @@ class ProcessPoolLauncher(Launcher):
         sweep's configs."""
         import sys
 
-        from ._core import start_pool, worker_count
+        from ._core import worker_count
 
         self.config = config
         self.task_function = task_function
         self.hydra_context = hydra_context
         self.workers = worker_count(self.n_jobs, _sweep_size(config) or sys.maxsize)
         if self.workers > 1 and self.pool is None:
-            self.pool = start_pool(self._state(), self.start_method, self.workers, self.warm_up)
-            weakref.finalize(self, self.pool.shutdown, wait=True, cancel_futures=True)
+            self._start()
+
+    def _start(self) -> None:
+        from ._core import start_pool
+
+        self.pool = start_pool(self._state(), self.start_method, self.workers, self.warm_up)
+        self.jobs_on_pool = 0
+        weakref.finalize(self, self.pool.shutdown, wait=True, cancel_futures=True)
 
     def _state(self):
         state = (self.hydra_context, self.config, self.task_function)
@@ -80,7 +97,7 @@ class ProcessPoolLauncher(Launcher):
     def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> Sequence[JobReturn]:
         from hydra.core.utils import configure_log, filter_overrides, setup_globals
 
-        from ._core import execute_job, log, run_jobs, set_state, start_pool
+        from ._core import execute_job, log, run_jobs, set_state
 
         assert self.config is not None and self.task_function is not None and self.hydra_context is not None
         setup_globals()
@@ -98,13 +115,27 @@ class ProcessPoolLauncher(Launcher):
         if self.workers == 1:
             set_state((self.hydra_context, self.config, self.task_function))
             return [execute_job(initial_job_idx + i, o) for i, o in enumerate(job_overrides)]
-        if self.pool is None:  # an earlier batch broke it
-            self.pool = start_pool(self._state(), self.start_method, self.workers, self.warm_up)
-        try:
-            return run_jobs(self.pool, job_overrides, initial_job_idx)
-        except BaseException:
-            self.pool = None  # shut down by run_jobs; a later batch starts a new one
-            raise
+        results: list[JobReturn] = []
+        done = 0
+        while done < len(job_overrides):
+            if self.pool is None:  # the first batch after a recycle, or after a broken pool
+                self._start()
+            room = len(job_overrides) - done
+            if self.jobs_per_worker is not None:
+                room = min(room, self.jobs_per_worker * self.workers - self.jobs_on_pool)
+            if room <= 0:  # recycle: fresh workers, whatever the old ones kept
+                self.pool.shutdown(wait=True)
+                self.pool = None
+                continue
+            chunk = job_overrides[done:done + room]
+            try:
+                results += run_jobs(self.pool, chunk, initial_job_idx + done)
+            except BaseException:
+                self.pool = None  # stopped by run_jobs; a later batch starts a new one
+                raise
+            self.jobs_on_pool += len(chunk)
+            done += len(chunk)
+        return results
 
 
 def _sweep_size(config: DictConfig) -> Optional[int]:
