@@ -20,7 +20,7 @@ are then applied to the copy as Hydra 1.3.8 applies them
 (``ConfigLoaderImpl._load_configuration_impl``, mirrored line by line below).
 A job's config is the one Hydra composes, key for key and flag for flag
 (``tests/test_sweep_compose.py`` compares them on every kind of override); a
-composition costs about 10 ms instead of 90 (most of it the copy).
+composition costs about 10 ms instead of 90 (half of it the copy).
 
 Which override is a group choice is decided as Hydra decides it
 (``defaults_list.Overrides``): a key that names a config group, with a

@@ -4,9 +4,10 @@ Why not Hydra's joblib launcher (``hydra/launcher=joblib``, still
 installed): joblib pickles a job's arguments for every job, and the
 arguments of a Hydra job are the whole of Hydra's state (the config loader
 with its repository, the sweep's config, the config store's every schema).
-Measured on our sweeps, that is about 0.07 s of CPU per job in the launching
-process and again in the worker, against jobs of 0.1-0.2 s: two joblib
-workers finished a 40-job sweep no faster than one (docs/performance.md).
+Measured on the bench's 40-job sweep with two workers: 16.7 s of CPU through
+joblib against 10.2 s through this pool, 0.16 s a job (pickling and
+unpickling) against jobs of 0.1-0.2 s; two joblib workers finished it no
+faster than one (docs/performance.md).
 
 Here each worker receives that state once, when it starts:
 
