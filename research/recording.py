@@ -500,9 +500,14 @@ class Recorder:
         self._release()
 
     def abort(self) -> None:
-        """Stop recording and delete the partial file (a run that raised)."""
+        """Stop recording and delete the partial file (a run that raised).
+        After ``close`` or an earlier abort there is nothing to stop: the
+        finished log stays (an interrupt can land between the episode's
+        close and the run's end)."""
         self._open = False
         self._frames = []
+        if self.rec is None:
+            return
         try:
             self.rec.disconnect()
         finally:

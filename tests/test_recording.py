@@ -402,6 +402,21 @@ def test_an_aborted_recorder_leaves_no_file(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_abort_after_close_keeps_the_finished_log(tmp_path, scripted):
+    """run() aborts on any exception around the episode, which may come
+    after the episode closed its log (an interrupt): nothing to undo then."""
+    ep, frames, _, _ = scripted
+    path = tmp_path / "episode.rrd"
+    rec = recorder(path, make_scenario(), Scripted())
+    for f in frames:
+        rec.record(f)
+    rec.close(ep)
+    rec.abort()
+    rec.abort()
+    assert path.exists() and not rec.partial.exists()
+    assert load_run(path).outcome == ep.outcome
+
+
 def test_a_recorder_given_the_wrong_episode_aborts(tmp_path, scripted):
     ep, frames, _, _ = scripted
     path = tmp_path / "episode.rrd"
