@@ -519,13 +519,14 @@ def sweep_throughput(seeds: int, tmp: Path, diagnose: bool, repeats: int = 3, co
     add time. ``speedup_median`` is the ratio of the medians. With
     ``compare``, the same sweep once each through Hydra's joblib launcher."""
     jobs = 2 * seeds
-    runs = []
-    for repeat in range(repeats):
-        for workers in (1, 2):
-            r = run_sweep(workers, seeds, tmp / f"sweep_{workers}_{repeat}")
-            runs.append({**r, "repeat": repeat, "episodes_per_s": jobs / r["seconds"]})
-            log(f"  sweep, {workers} worker(s): {r['seconds']:.1f} s, {r['cores_used']:.2f} cores busy, "
-                f"{r['jobs_in_flight']:.2f} jobs in flight")
+
+    def one(workers: int, repeat: int, launcher: str = "local") -> dict:
+        r = run_sweep(workers, seeds, tmp / f"sweep_{launcher}_{workers}_{repeat}", launcher=launcher)
+        log(f"  sweep through {launcher}, {workers} worker(s): {r['seconds']:.1f} s, {r['cores_used']:.2f} cores "
+            f"busy, {r['jobs_in_flight']:.2f} jobs in flight")
+        return {**r, "repeat": repeat, "episodes_per_s": jobs / r["seconds"]}
+
+    runs = [one(workers, repeat) for repeat in range(repeats) for workers in (1, 2)]
     best = {w: min((r for r in runs if r["workers"] == w), key=lambda r: r["seconds"]) for w in (1, 2)}
     median = {w: float(np.median([r["seconds"] for r in runs if r["workers"] == w])) for w in (1, 2)}
     result = {"jobs": jobs, "command": " ".join(sweep_command(2, seeds, Path("DIR"))[1:]), "repeats": repeats,
@@ -533,10 +534,7 @@ def sweep_throughput(seeds: int, tmp: Path, diagnose: bool, repeats: int = 3, co
               "speedup": best[1]["seconds"] / best[2]["seconds"], "speedup_median": median[1] / median[2],
               "joblib": None, "overhead": None}
     if compare:
-        other = [{**run_sweep(w, seeds, tmp / f"sweep_joblib_{w}", launcher="joblib"), "repeat": 0} for w in (1, 2)]
-        for r in other:
-            r["episodes_per_s"] = jobs / r["seconds"]
-            log(f"  sweep through joblib, {r['workers']} worker(s): {r['seconds']:.1f} s")
+        other = [one(workers, 0, "joblib") for workers in (1, 2)]
         result["joblib"] = {"command": " ".join(sweep_command(2, seeds, Path("DIR"), launcher="joblib")[1:]),
                             "runs": other, "speedup": other[0]["seconds"] / other[1]["seconds"]}
     if diagnose and not target("sweep speed-up, 2 vs 1 workers", "", result["speedup"])["met"]:

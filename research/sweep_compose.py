@@ -116,8 +116,9 @@ def compose(loader: ConfigLoaderImpl, config_name: str | None, overrides: list[s
         # asked only which groups exist; every merge gets a repository of its own
         _GROUP_REPOS[repo_key] = loader._parse_overrides_and_create_caching_repo(config_name, list(searchpath))[1]
     group_repo = _GROUP_REPOS[repo_key]
-    groups = [o for o in parsed if _is_group_override(o, group_repo)]
-    plain = [o for o in parsed if not _is_group_override(o, group_repo)]
+    is_group = [_is_group_override(o, group_repo) for o in parsed]
+    groups = [o for o, g in zip(parsed, is_group) if g]
+    plain = [o for o, g in zip(parsed, is_group) if not g]
 
     loader.ensure_main_config_source_available()
     loader.validate_sweep_overrides_legal(overrides=parsed, run_mode=RunMode.RUN, from_shell=True)
