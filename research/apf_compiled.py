@@ -152,7 +152,7 @@ def warm_up() -> None:
     from research import vo_compiled
     from research.perf_scenes import scene
 
-    vo_compiled.warm_up()
     obs, _ = scene(10, moving=True, seed=0)
+    vo_compiled.warm_up(obs)
     field_and_collision(obs, GainsConfig(), 0.0)
     field_step(obs, GainsConfig())

@@ -1242,16 +1242,19 @@ def picture(position, v_current, max_speed: float, max_accel: float, dt: float, 
                     u, float(horizon), float(margin), int(n_headings), int(n_speeds))
 
 
-def warm_up() -> None:
-    """Call every entry point once, on a small seeded scene (10 moving discs,
-    the default VO settings): numba then loads their machine code from its
-    on-disk cache, or compiles it on a fresh checkout, here instead of in
-    the first step that needs it. research's sweep launcher runs it in each
-    worker as the worker starts (``research.run.warm_up``)."""
+def warm_up(obs=None) -> None:
+    """Call every entry point once, on ``obs`` or a small seeded scene (10
+    moving discs), with the default VO settings: numba then loads their
+    machine code from its on-disk cache, or compiles it on a fresh checkout,
+    here instead of in the first step that needs it. research's sweep
+    launcher runs it in each worker as the worker starts
+    (``research.run.warm_up``)."""
     from research.config import VOConfig
-    from research.perf_scenes import scene
 
-    obs, _ = scene(10, moving=True, seed=0)
+    if obs is None:
+        from research.perf_scenes import scene
+
+        obs, _ = scene(10, moving=True, seed=0)
     c = VOConfig()
     disc = (obs.position, obs.radius, obs.obstacle_centers, obs.obstacle_radii, obs.obstacle_velocities)
     max_velocity(obs.position, obs.goal, obs.velocity, obs.max_speed, obs.max_accel, obs.dt, obs.radius,
