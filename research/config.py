@@ -339,6 +339,17 @@ class ORCAConfig:
     # narrow_corridor 170-230 us per step instead of 35).
     static_obstacles: str = "polygons"
     polygon_sides: int = 16  # sides of the polygon circumscribing a disc: 2% larger than the disc
+    # [m] The simulator holds only the polygons within RVO2's obstacle range
+    # (time_horizon_obst * max_speed + radius + margin, 0.72 m by default)
+    # plus this of the robot, and is rebuilt with a new choice when the robot
+    # has moved this far. RVO2 builds its obstacle tree in time quadratic in
+    # the edges (14.7 s for 1000 discs of 16 edges), so with every polygon a
+    # scene of many static discs could not even be set up. Measured on a walk
+    # through the bench's scene of 1000 static discs, mean step 82 us at
+    # 0.5 m (rebuilds included), 85 at 0.25, 92 at 1, 123 at 3; the commands
+    # equal those with every polygon up to RVO2's rounding (7e-8 m/s).
+    # null: every polygon, in one tree built once.
+    polygon_slack: Optional[float] = 0.5
 
 
 @dataclass

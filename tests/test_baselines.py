@@ -5,6 +5,7 @@ import json
 import math
 import subprocess
 import sys
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -15,7 +16,9 @@ from research.metrics import episode_metrics
 from research.planners import build_planner
 from research.planners.base import Observation
 from research.planners.dwa import DWA, braking_velocity, contact_times, dwa_choice, required_time, rollouts
-from research.planners.orca import INSTALL_HINT, build_orca, convex_hull, preferred_velocity
+from research.perf_scenes import scene
+from research.planners.orca import (EXTRA_CANDIDATES, INSTALL_HINT, build_orca, convex_hull,
+                                     preferred_velocity, static_polygons)
 from research.scenario import build_scenario
 from research.simulate import simulate
 from tests.conftest import ROOT, Frames, compose_run
@@ -256,6 +259,105 @@ def test_convex_hull_of_a_wall_is_its_capsule_outline():
     assert area > 0.0
 
 
+def every_obstacle_command(cfg: ORCAConfig, obs: Observation, origin: np.ndarray) -> np.ndarray:
+    """The brute force the planner must agree with: one RVO2 simulator given
+    every obstacle (each moving disc an agent, each static obstacle its
+    polygon), in coordinates relative to ``origin`` as the planner's, stepped
+    once; with the planner's mirrored velocities and max_speed clip."""
+    import pyrvo
+
+    tau, step = build_orca(cfg)._horizon_and_step(obs.dt)
+    sim = pyrvo.RVOSimulator()
+    sim.set_time_step(step)
+    sim.add_agent(tuple((obs.position - origin).tolist()), cfg.neighbor_dist, cfg.max_neighbors, tau,
+                  cfg.time_horizon_obst, obs.radius + cfg.margin, obs.max_speed, (0.0, 0.0))
+    sim.set_agent_velocity(0, tuple(obs.velocity.tolist()))
+    pref = preferred_velocity(obs.position, obs.goal, obs.max_speed, obs.max_accel, obs.dt)
+    sim.set_agent_pref_velocity(0, tuple(pref.tolist()))
+    static = ~np.any(obs.obstacle_velocities != 0.0, axis=1)
+    agents = np.flatnonzero(~static) if cfg.static_obstacles == "polygons" else np.arange(len(static))
+    for i in agents:
+        u = obs.obstacle_velocities[i] if cfg.reciprocal else 2.0 * obs.obstacle_velocities[i] - obs.velocity
+        sim.add_agent(tuple((obs.obstacle_centers[i] - origin).tolist()), cfg.neighbor_dist, 0, tau,
+                      cfg.time_horizon_obst, float(obs.obstacle_radii[i]), 0.0, tuple(u.tolist()))
+    if cfg.static_obstacles == "polygons" and static.any():
+        for poly in static_polygons(obs.obstacle_centers[static] - origin, obs.obstacle_radii[static],
+                                    obs.obstacle_groups[static], cfg.polygon_sides):
+            sim.add_obstacle([tuple(v) for v in poly.tolist()])
+        sim.process_obstacles()
+    sim.do_step()
+    command = np.array(sim.get_agent_velocity(0).to_tuple())
+    speed = np.hypot(*command)
+    return command * (obs.max_speed / speed) if speed > obs.max_speed else command
+
+
+@pytest.mark.parametrize("kw", [{}, {"reciprocal": True}, {"static_obstacles": "agents"}])
+def test_orca_candidate_agents_give_the_command_of_every_agent(kw):
+    """Handing RVO2 only the nearest discs within neighbor_dist changes no
+    command, bit for bit: 300 moving discs (about 40 within reach), the robot
+    and the discs moved at every step so the candidates change."""
+    cfg = ORCAConfig(**kw)
+    planner = build_orca(cfg)
+    obs, _ = scene(300, moving=True, seed=4)
+    state = planner.reset(obs, None)
+    rng = np.random.default_rng(5)
+    for _ in range(30):
+        moved = replace(obs, position=obs.position + rng.uniform(-3, 3, 2), velocity=rng.uniform(-0.35, 0.35, 2),
+                        obstacle_centers=obs.obstacle_centers + rng.uniform(-0.1, 0.1, obs.obstacle_centers.shape))
+        command, state, _ = planner.step(moved, state)
+        near = planner.candidates(moved, state)
+        assert 0 < near.size <= cfg.max_neighbors + EXTRA_CANDIDATES
+        d = np.hypot(*(moved.obstacle_centers[near] - moved.position).T)
+        assert np.all(d < cfg.neighbor_dist + 1e-3)
+        everyone = np.hypot(*(moved.obstacle_centers - moved.position).T)
+        assert np.sum(everyone <= d.max()) == near.size  # the nearest, none skipped
+        np.testing.assert_array_equal(command, every_obstacle_command(cfg, moved, state.origin))
+
+
+def test_orca_polygons_near_the_robot_give_the_command_of_every_polygon():
+    """The simulator holds the polygons within reach of the robot and is
+    rebuilt as the robot moves: a walk through 150 static discs gives the
+    commands of a simulator holding all 150, up to RVO2's rounding."""
+    cfg = ORCAConfig()
+    planner = build_orca(cfg)
+    obs, _ = scene(150, moving=False, seed=2)
+    state = planner.reset(obs, None)
+    heading = np.array([np.cos(0.4), np.sin(0.4)])
+    rebuilt, gap = 0, 0.0
+    for k in range(0, 200, 4):
+        moved = replace(obs, position=obs.position + 0.05 * k * heading, velocity=0.3 * heading)
+        before = state
+        command, state, _ = planner.step(moved, state)
+        rebuilt += state is not before
+        gap = max(gap, float(np.max(np.abs(command - every_obstacle_command(cfg, moved, state.origin)))))
+    assert rebuilt >= 10  # 10 m walked, a rebuild every polygon_slack = 0.5 m
+    assert gap < 1e-6
+
+
+def test_orca_rebuilds_only_when_the_robot_leaves_its_polygons_region(monkeypatch):
+    from research.planners import orca
+
+    obs = obs_at([0.0, 0.0], [0.3, 0.0], [10.0, 0.0], [[2.0, 0.0], [8.0, 0.0]], [0.3, 0.3], np.zeros((2, 2)))
+    planner = build_orca(ORCAConfig(polygon_slack=0.5))
+    # a small scene (32 edges) is held whole, and never rebuilt
+    state = planner.reset(obs, None)
+    assert state.sim.get_num_obstacle_vertices() == 32
+    assert planner.step(replace(obs, position=np.array([5.0, 0.0])), state)[1] is state
+
+    monkeypatch.setattr(orca, "ALL_POLYGON_EDGES", 0)
+    state = planner.reset(obs, None)
+    # reach 1 s * 0.5 m/s + 0.2 + 0.02 = 0.72 m, plus 0.5 m: the disc at 2 m
+    # (its 16-gon out to 0.3 / cos(pi / 16) = 0.306 m) is out, from 0.51 m on it is in
+    assert planner.obstacle_range(obs) == pytest.approx(0.72)
+    assert state.sim.get_num_obstacle_vertices() == 0
+    _, same, _ = planner.step(replace(obs, position=np.array([0.49, 0.0])), state)
+    assert same is state
+    _, moved, _ = planner.step(replace(obs, position=np.array([0.51, 0.0])), state)
+    assert moved is not state and np.array_equal(moved.built_at, [0.51, 0.0])
+    assert moved.sim.get_num_obstacle_vertices() == 16
+    assert moved.hulls is state.hulls  # the hulls are computed once
+
+
 def test_orca_without_pyrvo_says_how_to_install_it(monkeypatch):
     monkeypatch.setitem(sys.modules, "pyrvo", None)
     cfg = compose_run(["planner=orca"])[1]
@@ -267,6 +369,9 @@ def test_orca_without_pyrvo_says_how_to_install_it(monkeypatch):
 def test_orca_rejects_values_it_cannot_run_with():
     with pytest.raises(ConfigError, match="planner.orca.static_obstacles"):
         build_orca(ORCAConfig(static_obstacles="bricks"))
+    for slack in (0.0, -1.0, math.inf):
+        with pytest.raises(ConfigError, match="planner.orca.polygon_slack"):
+            build_orca(ORCAConfig(polygon_slack=slack))
 
 
 # ---------------------------------------------------------------------------

@@ -34,8 +34,7 @@ mirrored velocities exist only inside the simulator.
 
 Static obstacles. ``polygons`` (default): each static obstacle (a disc, or a
 wall's chain of discs) becomes one convex RVO2 polygon, the convex hull of
-the regular polygons circumscribing its discs, added once when the
-simulator is built: RVO2's own one-sided treatment of static obstacles,
+the regular polygons circumscribing its discs: RVO2's own one-sided treatment of static obstacles,
 with ``time_horizon_obst``, whatever ``reciprocal`` says. The hull is exact
 for a single disc and a straight wall (up to the polygon's
 1 / cos(pi / sides) excess) and conservative for any other group.
@@ -49,17 +48,36 @@ lag ORCA's choice, and ORCA's guarantee holds for its choice only), and
 RVO2's single precision beyond taking positions relative to the robot's
 start.
 
+Which obstacles RVO2 sees. RVO2 builds the robot's agent constraints from
+the max_neighbors agents nearest to it within neighbor_dist, and its
+polygon constraints from the edges within time_horizon_obst * max_speed +
+radius; nothing farther changes the command. Each step the planner hands
+RVO2 only the obstacle agents within neighbor_dist, at most max_neighbors +
+EXTRA_CANDIDATES of the nearest (one vectorised distance test over the N
+discs), in a fixed set of agent slots (unused ones parked far away), and
+RVO2 picks the neighbours among them with its own single-precision
+distances as it would among all. The simulator holds the polygons within
+that range plus ``polygon_slack`` of the robot, and is rebuilt with a new
+choice when the robot has moved ``polygon_slack`` (the hulls are computed
+once). RVO2's per-step work is then bounded whatever N is, where giving it
+every disc costs a Python call per disc and its O(N log N) agent tree each
+step (1.6 ms at N = 1000), and its O(E^2) obstacle tree once (14.7 s for
+1000 static discs). The commands equal those of a simulator given every
+obstacle: exactly for the agents, and up to RVO2's rounding (7e-8 m/s, its
+obstacle tree splits edges differently) for the polygons
+(tests/test_baselines.py compares them).
+
 State. The simulator is kept across steps, in the planner state, not in
-the planner: building one (add_agent per disc, the static polygons) costs
-0.5 ms at two_static and 26 ms at narrow_corridor (the hulls of its 308
-wall discs), against 23 and 30 us for a step that only updates it. This
-departs from "the state holds no mutable object but the generator": the
-simulator is a workspace whose every input to the robot's choice (its
-position, velocity and preferred velocity; the agents' positions and
-velocities; the polygons, fixed) is overwritten from the observation each
-step, so the command is a function of the observation alone. It is rebuilt
-when the number of obstacles or the set of static ones changes (never
-within one scenario, whose obstacles are fixed).
+the planner: building one costs 0.1 ms at two_static, against 20-40 us
+for a step that only updates it. This departs from "the state holds no
+mutable object but the generator": the simulator is a workspace whose every
+input to the robot's choice (its position, velocity and preferred velocity;
+the candidate agents' positions and velocities; the polygons in range, fixed)
+is overwritten from the observation each step, so the command is a function
+of the observation alone (up to the rounding above). It is rebuilt when the
+number of obstacles or the set of static ones changes (never within one
+scenario, whose obstacles are fixed), and when the robot leaves its polygons'
+region.
 """
 
 from __future__ import annotations
@@ -147,20 +165,72 @@ def check_config(cfg: ORCAConfig) -> None:
         )
     if cfg.polygon_sides < 3:
         raise ConfigError(f"planner.orca.polygon_sides must be >= 3, got {cfg.polygon_sides}")
+    if cfg.polygon_slack is not None and not (math.isfinite(cfg.polygon_slack) and cfg.polygon_slack > 0.0):
+        raise ConfigError(f"planner.orca.polygon_slack must be a finite number > 0 or null, got {cfg.polygon_slack}")
+
+
+# The robot's agent neighbours are RVO2's choice among these many candidates
+# more than max_neighbors (module docstring, "Which obstacles RVO2 sees"):
+# the float64 ranking here and RVO2's float32 ranking can only swap discs
+# whose distances agree to about 1e-5 m; 4 such discs at the 10th place are
+# never seen in practice.
+EXTRA_CANDIDATES = 4
+REACH_SLACK = 1e-3  # [m] candidates reach this beyond neighbor_dist (RVO2's float32 distances)
+PARKED = (1.0e7, 1.0e7)  # [m] where an unused agent slot waits: out of every range
+# Static obstacles of at most this many polygon edges in all are held in one
+# obstacle tree, built once (about 1 ms for 32 discs of 16 edges): the
+# choice by polygon_slack bounds the tree's quadratic build in large scenes,
+# and only costs rebuilds in small ones.
+ALL_POLYGON_EDGES = 512
+
+
+@dataclass(frozen=True)
+class StaticHulls:
+    """The static obstacles as RVO2 polygons, computed once per scenario:
+    hulls (G,) of (H, 2) [m] (relative to the simulator's origin), their
+    bounding circles, centers (G, 2) [m] and radii (G,) [m], and the number
+    of their edges."""
+
+    hulls: list
+    centers: np.ndarray
+    radii: np.ndarray
+    edges: int  # of all the hulls
+    @classmethod
+    def of(cls, centers: np.ndarray, radii: np.ndarray, groups: np.ndarray, sides: int) -> "StaticHulls":
+        hulls = static_polygons(centers, radii, groups, sides)
+        if not hulls:
+            return cls([], np.zeros((0, 2)), np.zeros(0), 0)
+        mid = np.array([0.5 * (h.min(axis=0) + h.max(axis=0)) for h in hulls])
+        reach = np.array([np.max(np.hypot(*(h - m).T)) for h, m in zip(hulls, mid)])
+        return cls(hulls, mid, reach, sum(len(h) for h in hulls))
+
+    def near(self, point: np.ndarray, distance: float) -> np.ndarray:
+        """Indices of the hulls whose bounding circle comes within
+        ``distance`` [m] of ``point`` (relative to the origin)."""
+        gap = np.hypot(*(self.centers - point).T) - self.radii
+        return np.flatnonzero(gap < distance)
 
 
 @dataclass(frozen=True)
 class ORCAState:
-    """sim: the pyrvo.RVOSimulator workspace (see the module docstring).
+    """sim: the pyrvo.RVOSimulator workspace (see the module docstring):
+    agent 0 the robot, agents 1..``slots`` the obstacle slots.
     origin (2,) [m]: the simulator's origin (the robot's start). agents (M,)
-    int: the obstacles that are RVO2 agents 1..M, in this order. static (N,)
-    bool and static_centers: what the simulator was built for."""
+    int: the obstacles that may be RVO2 agents. static (N,) bool,
+    static_centers and hulls: what the simulator was built for; built_at
+    (2,) [m]: the robot's position (relative to the origin) when its
+    polygons were chosen; slots: the obstacle in each of the simulator's
+    obstacle slots 1, 2, ... (-1: none, the slot waits at PARKED; a slot
+    is added when more candidates than ever are near)."""
 
     sim: Any
     origin: np.ndarray
     agents: np.ndarray
     static: np.ndarray
     static_centers: np.ndarray
+    hulls: StaticHulls | None
+    built_at: np.ndarray
+    slots: list
 
 
 @dataclass(frozen=True)
@@ -183,28 +253,47 @@ class ORCA:
             return self.cfg.time_horizon, dt
         return 0.5 * self.cfg.time_horizon, 0.5 * dt
 
+    def obstacle_range(self, obs: Observation) -> float:
+        """RVO2's range for polygon edges [m]: time_horizon_obst * max_speed
+        + radius (Agent::computeNeighbors); an edge farther than this from
+        the robot makes no constraint."""
+        return self.cfg.time_horizon_obst * obs.max_speed + obs.radius + self.cfg.margin
+
     def reset(self, obs: Observation, rng: np.random.Generator) -> ORCAState:
         cfg = self.cfg
         static = ~np.any(obs.obstacle_velocities != 0.0, axis=1)
         origin = np.array(obs.position, dtype=float)
+        as_agent = ~static if cfg.static_obstacles == "polygons" else np.ones_like(static)
+        hulls = None
+        if cfg.static_obstacles == "polygons" and static.any():
+            hulls = StaticHulls.of(obs.obstacle_centers[static] - origin, obs.obstacle_radii[static],
+                                   obs.obstacle_groups[static], cfg.polygon_sides)
+        return self._build(obs, origin, np.flatnonzero(as_agent), static, hulls)
+
+    def _build(self, obs: Observation, origin: np.ndarray, agents: np.ndarray, static: np.ndarray,
+               hulls: StaticHulls | None) -> ORCAState:
+        """A simulator with the robot as agent 0, no obstacle slot yet, and
+        the polygons within reach of the robot (``polygon_slack``; all of
+        them in a small scene, ALL_POLYGON_EDGES)."""
+        cfg = self.cfg
         tau, step = self._horizon_and_step(obs.dt)
         sim = self.rvo.RVOSimulator()
         sim.set_time_step(step)
         sim.add_agent((0.0, 0.0), cfg.neighbor_dist, cfg.max_neighbors, tau, cfg.time_horizon_obst,
                       obs.radius + cfg.margin, obs.max_speed, (0.0, 0.0))
-        as_agent = ~static if cfg.static_obstacles == "polygons" else np.ones_like(static)
-        agents = np.flatnonzero(as_agent)
-        for i in agents:
-            # max_neighbors 0, max_speed 0: it reacts to nobody and computes nothing
-            c = obs.obstacle_centers[i] - origin
-            sim.add_agent((float(c[0]), float(c[1])), cfg.neighbor_dist, 0, tau, cfg.time_horizon_obst,
-                          float(obs.obstacle_radii[i]), 0.0, (0.0, 0.0))
-        if cfg.static_obstacles == "polygons" and static.any():
-            for poly in static_polygons(obs.obstacle_centers[static] - origin, obs.obstacle_radii[static],
-                                        obs.obstacle_groups[static], cfg.polygon_sides):
-                sim.add_obstacle([(float(x), float(y)) for x, y in poly])
+        at = obs.position - origin
+        if hulls is not None:
+            chosen = hulls.near(at, self.obstacle_range(obs) + cfg.polygon_slack) if self._local(hulls) \
+                else np.arange(len(hulls.hulls))
+            for g in chosen:
+                sim.add_obstacle([(float(x), float(y)) for x, y in hulls.hulls[g]])
             sim.process_obstacles()
-        return ORCAState(sim, origin, agents, static, obs.obstacle_centers[static].copy())
+        return ORCAState(sim, origin, agents, static, obs.obstacle_centers[static].copy(), hulls, at, [])
+
+    def _local(self, hulls: StaticHulls) -> bool:
+        """Whether the simulator holds the polygons near the robot only
+        (polygon_slack), or all of them (few edges, or polygon_slack null)."""
+        return self.cfg.polygon_slack is not None and hulls.edges > ALL_POLYGON_EDGES
 
     def _fits(self, obs: Observation, state: ORCAState) -> bool:
         static = ~np.any(obs.obstacle_velocities != 0.0, axis=1)
@@ -213,9 +302,55 @@ class ORCA:
         # polygons are fixed in the simulator: they must not have moved
         return self.cfg.static_obstacles != "polygons" or np.array_equal(obs.obstacle_centers[static], state.static_centers)
 
+    def candidates(self, obs: Observation, state: ORCAState) -> np.ndarray:
+        """The obstacle agents RVO2 is given this step: those within
+        neighbor_dist (+ REACH_SLACK) of the robot, at most the
+        max_neighbors + EXTRA_CANDIDATES nearest; RVO2 picks the robot's
+        neighbours among them as it would among all (module docstring)."""
+        m = self.cfg.max_neighbors
+        if m == 0 or state.agents.size == 0:
+            return state.agents[:0]
+        k = m + EXTRA_CANDIDATES
+        if state.agents.size <= k:
+            return state.agents  # all of them: RVO2's own range test is the whole filter
+        rel = obs.obstacle_centers[state.agents] - obs.position
+        d2 = np.einsum("ij,ij->i", rel, rel)
+        near = np.flatnonzero(d2 < (self.cfg.neighbor_dist + REACH_SLACK) ** 2)
+        if near.size > k:
+            near = np.sort(near[np.argpartition(d2[near], k - 1)[:k]])  # sorted: slots keep their discs
+        return state.agents[near]
+
+    def _fill_slots(self, sim, state: ORCAState, near: np.ndarray, centers: list, velocities: list,
+                    obs: Observation) -> None:
+        """Obstacle ``near[j]`` into slot j + 1 (position, velocity, and its
+        radius when the slot held another obstacle); the slots no longer in
+        use to PARKED. Slots are added as needed."""
+        held = state.slots  # held[j]: the obstacle in slot j + 1, -1 parked
+        if near.size > len(held):
+            tau, _ = self._horizon_and_step(obs.dt)
+            for _ in range(near.size - len(held)):
+                # max_neighbors 0, max_speed 0: it reacts to nobody and computes nothing
+                sim.add_agent(PARKED, self.cfg.neighbor_dist, 0, tau, self.cfg.time_horizon_obst, 0.1, 0.0, (0.0, 0.0))
+                held.append(-1)
+        for j, (i, c, u) in enumerate(zip(near.tolist(), centers, velocities)):
+            sim.set_agent_position(j + 1, c)
+            sim.set_agent_velocity(j + 1, u)
+            if held[j] != i:
+                sim.set_agent_radius(j + 1, float(obs.obstacle_radii[i]))
+                held[j] = i
+        for j in range(near.size, len(held)):
+            if held[j] != -1:
+                sim.set_agent_position(j + 1, PARKED)
+                held[j] = -1
+
     def step(self, obs: Observation, state: ORCAState):
+        cfg = self.cfg
         if not self._fits(obs, state):
             state = self.reset(obs, None)
+        elif state.hulls is not None and self._local(state.hulls) and \
+                math.dist(obs.position - state.origin, state.built_at) > cfg.polygon_slack:
+            # the robot left the region whose polygons the simulator holds
+            state = self._build(obs, state.origin, state.agents, state.static, state.hulls)
         sim, origin = state.sim, state.origin
         v = np.asarray(obs.velocity, dtype=float)
         p = obs.position - origin
@@ -223,13 +358,12 @@ class ORCA:
         sim.set_agent_velocity(0, (float(v[0]), float(v[1])))
         pref = preferred_velocity(obs.position, obs.goal, obs.max_speed, obs.max_accel, obs.dt)
         sim.set_agent_pref_velocity(0, (float(pref[0]), float(pref[1])))
-        centers = obs.obstacle_centers[state.agents] - origin
-        told = obs.obstacle_velocities[state.agents]
-        if not self.cfg.reciprocal:
+        near = self.candidates(obs, state)
+        centers = obs.obstacle_centers[near] - origin
+        told = obs.obstacle_velocities[near]
+        if not cfg.reciprocal:
             told = 2.0 * told - v  # the one-sided constraint (module docstring)
-        for j, (c, u) in enumerate(zip(centers.tolist(), told.tolist()), start=1):
-            sim.set_agent_position(j, c)
-            sim.set_agent_velocity(j, u)
+        self._fill_slots(sim, state, near, centers.tolist(), told.tolist(), obs)
         sim.do_step()
         command = np.array(sim.get_agent_velocity(0).to_tuple(), dtype=float)
         if not np.all(np.isfinite(command)):
