@@ -29,12 +29,21 @@ only (Hydra allows interpolation in a defaults list of other group choices,
 not of config values), so the merged config does too.
 ``RESEARCH_SWEEP_COMPOSE=hydra`` in the environment keeps Hydra's own
 composition of every job.
+
+The merges are kept per process. Our launcher's workers start before the
+sweeper's up-front check, which merges in the launching process; the
+launcher sends each job with the merge the check made (``shareable``,
+pickled once), and a worker that has not merged those group choices yet
+takes it (``adopt``) instead of merging again: 0.5 s of CPU less in the
+bench's 40-job sweep on two workers (two group sets, each merged by each
+worker).
 """
 
 from __future__ import annotations
 
 import copy
 import os
+import pickle
 from dataclasses import dataclass
 from typing import Any
 
@@ -97,18 +106,14 @@ def _is_group_override(override: Override, repo) -> bool:
     return not isinstance(override.value(), dict) and repo.group_exists(override.key_or_group)
 
 
-def compose(loader: ConfigLoaderImpl, config_name: str | None, overrides: list[str]) -> DictConfig:
-    """``loader.load_configuration(config_name, overrides, RunMode.RUN)``,
-    with the merge before the plain overrides done once per set of group
-    overrides. Overrides it does not handle (sweep syntax) go to Hydra."""
-    from hydra import __version__, version
-    from hydra._internal.config_loader_impl import get_overrides_dirname
-    from hydra.conf import ConfigSourceInfo
-    from hydra.core.utils import JobRuntime
-
+def _split(loader: ConfigLoaderImpl, config_name: str | None, overrides: list[str]):
+    """The parsed overrides, the key of their merge (search path, config
+    name, hydra.searchpath overrides, group overrides), the searchpath
+    overrides, the group overrides and the plain ones; None for sweep
+    syntax (left to Hydra)."""
     parsed = _parser().parse_overrides(overrides=overrides)
     if any(o.is_sweep_override() for o in parsed):
-        return loader.load_configuration(config_name=config_name, overrides=overrides, run_mode=RunMode.RUN)
+        return None
     searchpath = tuple(o.input_line for o in parsed if o.get_key_element() == SEARCHPATH_KEY)
     search = tuple((e.provider, e.path) for e in loader.get_search_path().get_path())
     repo_key = (search, config_name, searchpath)
@@ -119,10 +124,25 @@ def compose(loader: ConfigLoaderImpl, config_name: str | None, overrides: list[s
     is_group = [_is_group_override(o, group_repo) for o in parsed]
     groups = [o for o, g in zip(parsed, is_group) if g]
     plain = [o for o, g in zip(parsed, is_group) if not g]
+    return parsed, (*repo_key, tuple(o.input_line for o in groups)), searchpath, groups, plain
+
+
+def compose(loader: ConfigLoaderImpl, config_name: str | None, overrides: list[str]) -> DictConfig:
+    """``loader.load_configuration(config_name, overrides, RunMode.RUN)``,
+    with the merge before the plain overrides done once per set of group
+    overrides. Overrides it does not handle (sweep syntax) go to Hydra."""
+    from hydra import __version__, version
+    from hydra._internal.config_loader_impl import get_overrides_dirname
+    from hydra.conf import ConfigSourceInfo
+    from hydra.core.utils import JobRuntime
+
+    split = _split(loader, config_name, overrides)
+    if split is None:
+        return loader.load_configuration(config_name=config_name, overrides=overrides, run_mode=RunMode.RUN)
+    parsed, key, searchpath, groups, plain = split
 
     loader.ensure_main_config_source_available()
     loader.validate_sweep_overrides_legal(overrides=parsed, run_mode=RunMode.RUN, from_shell=True)
-    key = (*repo_key, tuple(o.input_line for o in groups))
     stamp = _file_stamp(loader)
     kept = _MERGED.get(key)
     if kept is not None and kept[0] == stamp:
@@ -193,11 +213,47 @@ def _merge(loader: ConfigLoaderImpl, config_name: str | None, group_lines: list[
 def load_sweep_config(self: ConfigLoaderImpl, master_config: DictConfig, sweep_overrides: list[str]) -> DictConfig:
     """``ConfigLoaderImpl.load_sweep_config`` with ``compose`` (Hydra 1.3.8's
     body otherwise)."""
-    overrides = OmegaConf.to_container(master_config.hydra.overrides.hydra)
-    assert isinstance(overrides, list)
-    sweep_config = compose(self, master_config.hydra.job.config_name, overrides + list(sweep_overrides))
+    sweep_config = compose(self, master_config.hydra.job.config_name, _sweep_overrides(master_config, sweep_overrides))
     OmegaConf.copy_cache(from_config=master_config, to_config=sweep_config)
     return sweep_config
+
+
+def _sweep_overrides(master_config: DictConfig, sweep_overrides: list[str]) -> list[str]:
+    overrides = OmegaConf.to_container(master_config.hydra.overrides.hydra)
+    assert isinstance(overrides, list)
+    return overrides + list(sweep_overrides)
+
+
+# key -> (the stamp it was kept with, that merge pickled): pickled once
+_PICKLED: dict[tuple, tuple[tuple, bytes]] = {}
+
+
+def shareable(loader: ConfigLoaderImpl, master_config: DictConfig, sweep_overrides: list[str]) -> tuple | None:
+    """The merge a sweep job's composition starts from, for a process that
+    will compose the job (a launcher's worker): ``(key, stamp, pickled
+    merge)`` when this process keeps it (the sweeper's up-front check merged
+    it here), else None. A worker started before the check then skips the
+    merge (0.1 s; pickled 55 KB, 2 ms to load) with ``adopt``."""
+    split = _split(loader, master_config.hydra.job.config_name, _sweep_overrides(master_config, sweep_overrides))
+    if split is None or (kept := _MERGED.get(split[1])) is None:
+        return None
+    key, (stamp, merged) = split[1], kept
+    if key not in _PICKLED or _PICKLED[key][0] != stamp:
+        _PICKLED[key] = (stamp, pickle.dumps(merged))
+    return key, stamp, _PICKLED[key][1]
+
+
+def adopt(shared: tuple) -> None:
+    """Keep a merge another process made (``shareable``), unless this one
+    keeps that merge already. It is used only while the config files have
+    the stamp it was made with (``compose`` checks it as for its own)."""
+    key, stamp, payload = shared
+    if key not in _MERGED:
+        _MERGED[key] = (stamp, pickle.loads(payload))
+
+
+def installed() -> bool:
+    return ConfigLoaderImpl.load_sweep_config is load_sweep_config
 
 
 def install() -> None:

@@ -16,7 +16,7 @@ from hydra_plugins.research_launcher import _core as ppl
 from hydra.core.utils import JobReturn, JobStatus
 
 APP = '''
-import json, os, sys
+import gc, json, os, sys
 import hydra
 
 @hydra.main(version_base="1.3", config_path="conf", config_name="app")
@@ -26,7 +26,7 @@ def main(cfg):
     if cfg.x == cfg.raise_at:
         raise ValueError(f"job {cfg.x} failed on purpose")
     with open(os.path.join(cfg.out, f"{cfg.x}.json"), "w") as f:
-        json.dump({"x": cfg.x, "pid": os.getpid(), "parent": os.getppid()}, f)
+        json.dump({"x": cfg.x, "pid": os.getpid(), "parent": os.getppid(), "frozen": gc.get_freeze_count()}, f)
     return cfg.x * 10
 
 if __name__ == "__main__":
@@ -64,6 +64,8 @@ def test_jobs_run_on_separate_workers_in_every_start_method(app, method):
     assert len(workers) == 2  # two processes shared the six jobs ...
     assert len({d["parent"] for d in done.values()}) == 1  # ... both children of the launching process
     assert all(d["parent"] not in workers for d in done.values())
+    # what a worker starts with is kept out of the collector's scans
+    assert all(d["frozen"] > 1000 for d in done.values())
 
 
 WARM = """
@@ -105,6 +107,23 @@ def test_one_worker_runs_the_jobs_in_the_launching_process(app):
     assert len({d["pid"] for d in outputs().values()}) == 1
 
 
+def test_one_worker_runs_a_sweep_longer_than_jobs_per_worker_on_replaced_worker_processes(app):
+    """Memory a process keeps per job (rerun's, in this project) is bounded
+    with one worker too: 5 jobs, 2 per worker, run on 3 worker processes in
+    turn, none of them the launching process."""
+    run, outputs, _ = app
+    r = run("hydra.launcher.n_jobs=1", "hydra.launcher.jobs_per_worker=2", "x=range(0,5)")
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "Launching 5 jobs on 1 worker processes" in r.stdout + r.stderr
+    done = outputs()
+    assert sorted(done) == list(range(5))
+    by_pid = {}
+    for x, d in sorted(done.items()):
+        by_pid.setdefault(d["pid"], []).append(x)
+    assert sorted(by_pid.values()) == [[0, 1], [2, 3], [4]]
+    assert all(d["parent"] not in by_pid for d in done.values())
+
+
 def test_a_failing_job_fails_alone_and_hydra_reports_it(app):
     run, outputs, _ = app
     r = run("hydra.launcher.n_jobs=2", "x=range(0,5)", "raise_at=2")
@@ -131,7 +150,7 @@ def test_results_come_back_in_job_order(app, monkeypatch):
         sys.path.insert(0, {str(tmp)!r})
         from hydra_plugins.research_launcher import _core as ppl
 
-        def fake(idx, overrides):
+        def fake(idx, overrides, shared=None):
             time.sleep(0.3 if idx == 0 else 0.0)  # the first job finishes last
             return idx
 

@@ -88,6 +88,48 @@ def test_the_merge_is_reused_for_jobs_that_differ_only_in_plain_values(loader, m
     assert merges == [["hydra/launcher=joblib", "planner=iapf"], ["hydra/launcher=joblib", "planner=vo_mv"]]
 
 
+def test_a_merge_made_in_one_process_serves_another(loader, monkeypatch):
+    """What the launcher sends a worker: the merge of a job's groups, made by
+    the sweeper's check in the launching process, taken by a worker that has
+    not merged them (here: the kept merges cleared, and merging forbidden)."""
+    loader, master, _ = loader
+    sweep_compose._MERGED.clear()
+    job = ["planner=iapf_mvvo", "seed=4", "family=random_clutter"]
+    assert sweep_compose.shareable(loader, master, job) is None  # nothing merged yet
+    expected = sweep_compose.load_sweep_config(loader, master, job)
+    shared = sweep_compose.shareable(loader, master, ["planner=iapf_mvvo", "seed=7", "family=random_clutter"])
+    assert shared is not None and isinstance(shared[2], bytes)
+    assert sweep_compose.shareable(loader, master, ["planner=iapf", "seed=7"]) is None  # other groups
+    assert sweep_compose.shareable(loader, master, ["seed=1,2"]) is None  # sweep syntax: Hydra's
+
+    sweep_compose._MERGED.clear()  # a worker that has merged nothing
+    monkeypatch.setattr(sweep_compose, "_merge", lambda *a: pytest.fail("merged again"))
+    sweep_compose.adopt(shared)
+    ours = sweep_compose.load_sweep_config(loader, master, job)
+    assert plain(ours) == plain(expected) == plain(HYDRA(loader, master, job))
+    assert flags(ours) == flags(expected)
+    kept = sweep_compose._MERGED[shared[0]]
+    sweep_compose.adopt(shared)  # a second copy does not replace the kept merge
+    assert sweep_compose._MERGED[shared[0]] is kept
+
+
+def test_a_shared_merge_of_other_files_is_not_used(loader):
+    """A merge made before a config file changed (its stamp differs from
+    the files' now) is merged again where the job runs."""
+    loader, master, conf = loader
+    job = ["planner=iapf", "seed=0"]
+    sweep_compose._MERGED.clear()
+    sweep_compose.load_sweep_config(loader, master, job)
+    shared = sweep_compose.shareable(loader, master, job)
+    path = conf / "gains" / "iapf.yaml"
+    path.write_text("".join("xi: 0.321\n" if line.startswith("xi:") else line for line in path.read_text().splitlines(True)))
+    stamp = time.time_ns() + 10**9
+    os.utime(path, ns=(stamp, stamp))
+    sweep_compose._MERGED.clear()
+    sweep_compose.adopt(shared)
+    assert sweep_compose.load_sweep_config(loader, master, job).gains.xi == 0.321
+
+
 def test_an_edited_config_file_is_read_again(loader):
     loader, master, conf = loader
     job = ["planner=iapf", "seed=0"]

@@ -28,6 +28,7 @@ _STATE: Optional[tuple] = None
 _PICKLED = False
 # True in a pool worker (not in the launching process running jobs itself)
 _IN_WORKER = False
+_FROZEN = False  # freeze_imports done
 
 
 def worker_count(n_jobs: int, jobs: int) -> int:
@@ -86,6 +87,22 @@ def _init_worker(state: Any, warm_up: Optional[str] = None) -> None:
             get_method(warm_up)()
         except Exception as err:  # noqa: BLE001  reported, never fatal
             log.warning(f"hydra.launcher.warm_up={warm_up} failed in worker {os.getpid()}: {type(err).__name__}: {err}")
+    freeze_imports()
+
+
+def freeze_imports() -> None:
+    """Move every object alive now (the imports, Hydra's state, what the
+    warm-up loaded) out of the garbage collector's scans, once per process:
+    they live as long as the process, and its jobs allocate enough to run
+    the full collection a few times each (measured on the bench's sweep:
+    0.3 s of the workers' 1.1 s of collection). In a forked worker this
+    also leaves the parent's pages unwritten by the collector."""
+    global _FROZEN
+    if not _FROZEN:
+        import gc
+
+        gc.freeze()
+        _FROZEN = True
 
 
 def _started() -> int:
@@ -93,14 +110,34 @@ def _started() -> int:
     return os.getpid()
 
 
-def execute_job(idx: int, overrides: Sequence[str]) -> JobReturn | bytes:
+def shared_merge(hydra_context, config, overrides: Sequence[str]) -> Optional[tuple]:
+    """What the launching process can give a job's composition: the merge
+    of its config groups that research.sweep_compose keeps here (the
+    sweeper's check made it), when that composition is installed."""
+    import sys
+
+    compose = sys.modules.get("research.sweep_compose")
+    if compose is None or not compose.installed():
+        return None
+    try:
+        return compose.shareable(hydra_context.config_loader, config, list(overrides))
+    except Exception:  # noqa: BLE001  the job composes (and reports) it itself
+        return None
+
+
+def execute_job(idx: int, overrides: Sequence[str], shared: Optional[tuple] = None) -> JobReturn | bytes:
     """One job, as hydra_joblib_launcher's ``execute_job`` runs it (its
     ``JobReturn``, pickled by cloudpickle in a worker that was sent its
-    state pickled). In a worker, Ctrl-C interrupts the job (KeyboardInterrupt)
-    while it runs and is ignored between jobs."""
+    state pickled). ``shared``: a merge from the launching process
+    (``shared_merge``). In a worker, Ctrl-C interrupts the job
+    (KeyboardInterrupt) while it runs and is ignored between jobs."""
 
     assert _STATE is not None, "the worker was not initialised"
     hydra_context, config, task_function = _STATE
+    if shared is not None:
+        from research import sweep_compose
+
+        sweep_compose.adopt(shared)
     if not _IN_WORKER:
         return _execute(idx, overrides, hydra_context, config, task_function)
     signal.signal(signal.SIGINT, signal.default_int_handler)
@@ -162,15 +199,19 @@ def start_pool(state: Any, method: str, workers: int, warm_up: Optional[str] = N
     return pool
 
 
-def run_jobs(pool, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> list[JobReturn]:
-    """Every job on ``pool``, its ``JobReturn`` in the jobs' order. When a
-    worker dies or the launching process is interrupted, the workers are
-    stopped (``stop_workers``) and the error raised; for a dead worker it
-    names the jobs that did not finish."""
+def run_jobs(pool, job_overrides: Sequence[Sequence[str]], initial_job_idx: int,
+             shared: Sequence[Optional[tuple]] = ()) -> list[JobReturn]:
+    """Every job on ``pool``, its ``JobReturn`` in the jobs' order; job i
+    sent with ``shared[i]`` (see ``execute_job``), if given. When a worker
+    dies or the launching process is interrupted, the workers are stopped
+    (``stop_workers``) and the error raised; for a dead worker it names the
+    jobs that did not finish."""
     from concurrent.futures.process import BrokenProcessPool
 
+    shared = list(shared) or [None] * len(job_overrides)
     try:
-        futures = [pool.submit(execute_job, initial_job_idx + i, list(o)) for i, o in enumerate(job_overrides)]
+        futures = [pool.submit(execute_job, initial_job_idx + i, list(o), s)
+                   for i, (o, s) in enumerate(zip(job_overrides, shared))]
         results = []
         for future in futures:
             try:

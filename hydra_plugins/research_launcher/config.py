@@ -12,7 +12,9 @@ class ProcessPoolLauncherConf:
     _target_: str = "hydra_plugins.research_launcher.process_pool_launcher.ProcessPoolLauncher"
     # Worker processes [count]. -1: one per core this process may run on
     # (its CPU affinity); never more than the batch has jobs. 1 runs the
-    # jobs one after another in the launching process (no worker at all).
+    # jobs one after another in the launching process (no worker at all)
+    # when the sweep has at most jobs_per_worker jobs; a longer sweep (or one
+    # of unknown size) runs on one worker process, replaced as below.
     n_jobs: int = -1
     # How workers start: null picks "fork" where the platform has it (a
     # worker is a copy of the launching process: no second import of Hydra,

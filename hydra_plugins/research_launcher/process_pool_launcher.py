@@ -12,14 +12,16 @@ faster than one (docs/performance.md).
 Here each worker receives that state once, when it starts:
 
 - with the ``fork`` start method (the default where the platform has it) a
-  worker is a copy of the launching process, state, imports and config
-  merges included (research/sweep_compose.py), and nothing is pickled;
+  worker is a copy of the launching process, state and imports included,
+  and nothing is pickled;
 - with ``forkserver`` or ``spawn`` the state is pickled once per worker
   (by cloudpickle, as joblib does, since Hydra's task function is not
   importable by name).
 
-A job then travels as its number and its override strings, and comes back as
-Hydra's ``JobReturn``. Everything a job does in between is
+A job then travels as its number and its override strings (and the merge of
+its config groups when research/sweep_compose.py made it in the launching
+process: the workers start before the sweeper's check makes it), and comes
+back as Hydra's ``JobReturn``. Everything a job does in between is
 Hydra's: the same ``load_sweep_config`` and ``run_job`` as the joblib
 launcher's ``execute_job``, so job directories, ``.hydra/`` files, logging
 and callbacks are the same. Results come back in the order of the jobs. A
@@ -30,7 +32,10 @@ interrupts the running ones (idle workers ignore it; see ``_core.stop_workers``)
 After ``jobs_per_worker`` jobs per worker, the pool is replaced by fresh
 workers (the jobs in flight finish first): memory a worker keeps from job to
 job is bounded, whatever keeps it (rerun 0.41 keeps two threads and about
-1.3 MB per log written).
+1.3 MB per log written). With one worker (``n_jobs`` 1, or a 1-core
+machine) the jobs run in the launching process when the sweep has at most
+``jobs_per_worker`` of them, otherwise on one worker process, replaced as
+the others (as when the sweep's size cannot be told from its config).
 """
 
 from __future__ import annotations
@@ -59,15 +64,16 @@ class ProcessPoolLauncher(Launcher):
         self.warm_up = warm_up
         self.jobs_per_worker = jobs_per_worker
         self.jobs_on_pool = 0  # jobs the current pool has been given
+        self.in_process = False  # the jobs run in the launching process (setup decides)
         self.config: Optional[DictConfig] = None
         self.task_function: Optional[TaskFunction] = None
         self.hydra_context: Optional[HydraContext] = None
         self.pool = None
 
     def setup(self, *, hydra_context: HydraContext, task_function: TaskFunction, config: DictConfig) -> None:
-        """Keep Hydra's state and start the workers now (unless n_jobs
-        resolves to 1): they start and warm up while the sweeper checks the
-        sweep's configs."""
+        """Keep Hydra's state and start the workers now (unless the jobs run
+        in this process): they start and warm up while the sweeper checks
+        the sweep's configs."""
         import sys
 
         from ._core import worker_count
@@ -75,8 +81,14 @@ class ProcessPoolLauncher(Launcher):
         self.config = config
         self.task_function = task_function
         self.hydra_context = hydra_context
-        self.workers = worker_count(self.n_jobs, _sweep_size(config) or sys.maxsize)
-        if self.workers > 1 and self.pool is None:
+        size = _sweep_size(config)
+        self.workers = worker_count(self.n_jobs, size or sys.maxsize)
+        # one worker: in this process when the sweep is known to fit one
+        # worker's jobs_per_worker; otherwise on a worker process, forked now
+        # (never after jobs ran here: a fork must not copy rerun's threads)
+        self.in_process = self.workers == 1 and size is not None and (
+            self.jobs_per_worker is None or size <= self.jobs_per_worker)
+        if not self.in_process and self.pool is None:
             self._start()
 
     def _start(self) -> None:
@@ -98,14 +110,14 @@ class ProcessPoolLauncher(Launcher):
     def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> Sequence[JobReturn]:
         from hydra.core.utils import configure_log, filter_overrides, setup_globals
 
-        from ._core import execute_job, log, run_jobs, set_state
+        from ._core import execute_job, freeze_imports, log, run_jobs, set_state, shared_merge
 
         assert self.config is not None and self.task_function is not None and self.hydra_context is not None
         setup_globals()
         configure_log(self.config.hydra.hydra_logging, self.config.hydra.verbose)
         sweep_dir = Path(str(self.config.hydra.sweep.dir))
         sweep_dir.mkdir(parents=True, exist_ok=True)
-        if self.workers == 1:
+        if self.in_process:
             how = "in this process"
         else:
             how = f"on {min(self.workers, len(job_overrides))} worker processes ({self.start_method})"
@@ -113,8 +125,9 @@ class ProcessPoolLauncher(Launcher):
         for idx, overrides in enumerate(job_overrides):
             log.info("\t#{} : {}".format(initial_job_idx + idx, " ".join(filter_overrides(overrides))))
 
-        if self.workers == 1:
+        if self.in_process:
             set_state((self.hydra_context, self.config, self.task_function))
+            freeze_imports()
             return [execute_job(initial_job_idx + i, o) for i, o in enumerate(job_overrides)]
         results: list[JobReturn] = []
         done = 0
@@ -129,8 +142,9 @@ class ProcessPoolLauncher(Launcher):
                 self.pool = None
                 continue
             chunk = job_overrides[done:done + room]
+            shared = [shared_merge(self.hydra_context, self.config, o) for o in chunk]
             try:
-                results += run_jobs(self.pool, chunk, initial_job_idx + done)
+                results += run_jobs(self.pool, chunk, initial_job_idx + done, shared)
             except BaseException:
                 self.pool = None  # stopped by run_jobs; a later batch starts a new one
                 raise
