@@ -45,8 +45,8 @@ reason), ``skipped_cells`` (planner, mode, n, moving, reason: a reset too slow),
 repeats), ``targets`` (rows: name, kind, value, limit, comparison, met),
 ``logging`` (rows: planner, steps, unlogged_ms, logged_ms, ratio,
 log_us_per_step), ``sweep`` (jobs, command, repeats, runs: [workers, repeat, seconds,
-cpu_s, cores_used, load_before, mean_job_s, jobs_in_flight, episodes_per_s], best_s: {"1", "2"},
-speedup, speedup_median, joblib: null (quick) or {command, runs, speedup}, overhead: null or the
+cpu_s, cores_used, load_before, mean_job_s, jobs_in_flight, span_s, episodes_per_s], best_s: {"1", "2"},
+speedup, speedup_median, speedup_of_the_jobs (the shortest spans' ratio), joblib: null (quick) or {command, runs, speedup}, overhead: null or the
 breakdown of ``sweep_overhead``), ``long_episode`` (steps, requested_steps,
 obstacles, planner, outcome, seconds, peak_rss_kib, peak_rss_children_kib,
 rrd_bytes), ``compile`` (null without numba, else cold_s, warm_s, cache_bytes), with ``--profile`` also ``profile``
@@ -456,15 +456,16 @@ def run_sweep(workers: int, seeds: int, sweep_dir: Path, extra: tuple[str, ...] 
 def job_times(sweep_dir: Path) -> dict:
     """From the job directories of a finished sweep: the mean wall time of a
     job [s] (Hydra writes .hydra/config.yaml as the job starts, the run
-    writes metrics.json as it ends) and the jobs in flight on average over
-    the span from the first start to the last end (2 = two at once throughout)."""
+    writes metrics.json as it ends), the span from the first start to the
+    last end [s] and the jobs in flight on average over it (2 = two at once
+    throughout)."""
     spans = [((d / ".hydra" / "config.yaml").stat().st_mtime, (d / "metrics.json").stat().st_mtime)
              for d in sweep_dir.iterdir() if (d / "metrics.json").is_file() and (d / ".hydra" / "config.yaml").is_file()]
     if not spans:
-        return {"mean_job_s": math.nan, "jobs_in_flight": math.nan}
+        return {"mean_job_s": math.nan, "jobs_in_flight": math.nan, "span_s": math.nan}
     busy = sum(end - start for start, end in spans)
     span = max(end for _, end in spans) - min(start for start, _ in spans)
-    return {"mean_job_s": busy / len(spans), "jobs_in_flight": busy / span if span > 0 else 1.0}
+    return {"mean_job_s": busy / len(spans), "jobs_in_flight": busy / span if span > 0 else 1.0, "span_s": span}
 
 
 def process_seconds(code: str, repeats: int = 3) -> float:
@@ -532,6 +533,9 @@ def sweep_throughput(seeds: int, tmp: Path, diagnose: bool, repeats: int = 3, co
     result = {"jobs": jobs, "command": " ".join(sweep_command(2, seeds, Path("DIR"))[1:]), "repeats": repeats,
               "runs": runs, "best_s": {str(w): best[w]["seconds"] for w in (1, 2)},
               "speedup": best[1]["seconds"] / best[2]["seconds"], "speedup_median": median[1] / median[2],
+              # the jobs alone: from the first job's start to the last one's end (no start-up, no exit)
+              "speedup_of_the_jobs": min(r["span_s"] for r in runs if r["workers"] == 1)
+              / min(r["span_s"] for r in runs if r["workers"] == 2),
               "joblib": None, "overhead": None}
     if compare:
         other = [one(workers, 0, "joblib") for workers in (1, 2)]
@@ -809,7 +813,9 @@ def render(result: dict) -> str:
     lines += ["", "cores busy: CPU time of the sweep's processes over its wall time; job: a job's own wall "
               "time (from its files); jobs in flight: how many ran at once on average."]
     lines += ["", f"speed-up 2 vs 1 workers: {s['speedup']:.2f} (fastest of {s['repeats']} runs each: "
-              f"{s['best_s']['1']:.2f} s and {s['best_s']['2']:.2f} s); {s['speedup_median']:.2f} from the medians", ""]
+              f"{s['best_s']['1']:.2f} s and {s['best_s']['2']:.2f} s); {s['speedup_median']:.2f} from the medians; "
+              f"{s['speedup_of_the_jobs']:.2f} for the jobs alone (from the first job's start to the last one's end, "
+              "without the sweep's start-up and exit)", ""]
     if s.get("joblib"):
         j = s["joblib"]
         lines += ["The same sweep through Hydra's joblib launcher, for comparison:", "", f"`python {j['command']}`",

@@ -102,7 +102,9 @@ def test_logging_sweep_and_long_episode(report):
     assert positive(sweep["jobs"]) and positive(sweep["speedup"])
     for r in sweep["runs"]:
         assert all(positive(r[k]) for k in ("seconds", "episodes_per_s", "cpu_s", "cores_used", "mean_job_s",
-                                            "jobs_in_flight"))
+                                            "jobs_in_flight", "span_s"))
+        assert r["span_s"] < r["seconds"]  # the jobs' span lies within the sweep
+    assert sweep["speedup_of_the_jobs"] == pytest.approx(sweep["runs"][0]["span_s"] / sweep["runs"][1]["span_s"])
     long = report["long_episode"]
     assert set(long) == LONG_KEYS
     assert long["steps"] == long["requested_steps"] == 50 and long["outcome"] == "timeout"
