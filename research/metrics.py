@@ -177,14 +177,18 @@ def episode_metrics(episode, bound: PathBound | None = None, max_speed: float | 
 
 def write_text_atomic(path: Path, text: str) -> None:
     """Write text under a temporary name and rename it: the file is either
-    complete or absent."""
+    complete or absent, and no temporary file stays if the write fails."""
     path = Path(path)
     tmp = path.with_name(path.name + ".partial")
-    with open(tmp, "w") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "w") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:  # a full disk, a Ctrl-C: no temporary file left either
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def write_json_atomic(path: Path, data: dict) -> None:

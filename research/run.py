@@ -20,7 +20,7 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
 from research.config import ConfigError, RunConfig, register_configs, to_run_config
-from research.metrics import episode_metrics, path_bound, write_json_atomic
+from research.metrics import episode_metrics, path_bound, write_json_atomic, write_text_atomic
 from research.planners import build_planner
 from research.scenario import build_scenario
 from research.simulate import check_time_step, simulate, step_count
@@ -73,21 +73,24 @@ def run(cfg: RunConfig, out_dir: Path, config_yaml: str) -> dict:
                     scenario.name, bound.reason)
 
     recorder = None
-    if cfg.log.enabled:
-        from research.recording import Recorder
-
-        recorder = Recorder.for_run(
-            out_dir / cfg.log.filename,
-            scenario=scenario,
-            planner=planner,
-            seed=cfg.seed,
-            dt=cfg.sim.dt,
-            config_yaml=config_yaml,
-            scenario_yaml=OmegaConf.to_yaml(OmegaConf.structured(scenario_cfg)),
-            chunk_steps=cfg.log.chunk_steps,
-            bound=bound,
-        )
     try:
+        if cfg.log.enabled:
+            from research.recording import Recorder
+
+            # inside the try: an interrupt right after the log file appears
+            # still removes it (the Recorder cleans up if it is interrupted
+            # while it starts the file)
+            recorder = Recorder.for_run(
+                out_dir / cfg.log.filename,
+                scenario=scenario,
+                planner=planner,
+                seed=cfg.seed,
+                dt=cfg.sim.dt,
+                config_yaml=config_yaml,
+                scenario_yaml=OmegaConf.to_yaml(OmegaConf.structured(scenario_cfg)),
+                chunk_steps=cfg.log.chunk_steps,
+                bound=bound,
+            )
         episode = simulate(scenario, planner, cfg.sim, rng, seed=cfg.seed, sink=recorder)
     except BaseException:
         if recorder is not None:
@@ -96,10 +99,7 @@ def run(cfg: RunConfig, out_dir: Path, config_yaml: str) -> dict:
     if episode.collision is not None:
         log.warning("%s/%s seed %d: %s", planner.name, scenario.name, cfg.seed, episode.collision[2])
     metrics = episode_metrics(episode, bound, scenario.max_speed)
-    config_path = out_dir / "config.yaml"
-    tmp = config_path.with_name("config.yaml.partial")
-    tmp.write_text(config_yaml)
-    tmp.replace(config_path)
+    write_text_atomic(out_dir / "config.yaml", config_yaml)
     write_json_atomic(out_dir / "metrics.json", metrics)
     return metrics
 

@@ -121,10 +121,10 @@ def test_ctrl_c_stops_a_parallel_sweep_and_its_workers_keeping_finished_runs(tmp
     assert proc.returncode != 0
     # no process of the sweep is left (its workers were in its process group)
     assert wait_for(lambda: not _group_alive(proc.pid), timeout=10)
-    # nothing of the interrupted episode looks complete (its cleanup removes
-    # the partial log too, unless the signal lands where Python cannot run
-    # the handler in time: seen once in six runs)
-    assert not (sweep / "iapf" / "episode.rrd").exists() and not (sweep / "iapf" / "metrics.json").exists()
+    # nothing of the interrupted episode is left but Hydra's own files: its
+    # cleanup removes the partial log (also when the signal lands as the
+    # file appears: tests/test_recording.py)
+    assert sorted(p.name for p in (sweep / "iapf").iterdir()) == [".hydra", "run.log"]
     assert find_runs(sweep) == [sweep / "apf" / "episode.rrd"]
     assert rrd("verify", str(sweep / "apf" / "episode.rrd")).returncode == 0
 

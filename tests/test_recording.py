@@ -417,6 +417,32 @@ def test_abort_after_close_keeps_the_finished_log(tmp_path, scripted):
     assert load_run(path).outcome == ep.outcome
 
 
+def test_an_interrupt_while_the_log_starts_leaves_no_file(tmp_path, monkeypatch):
+    """A Ctrl-C can land just after rerun has created the file, while the
+    Recorder logs the config and the scenery (it did, 4 times in 10 when
+    the signal came as the file appeared): the partial file goes too."""
+    path = tmp_path / "episode.rrd"
+
+    def interrupted(self, *args):
+        assert self.partial.exists()  # rerun has created it
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(Recorder, "_log_start", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        recorder(path, make_scenario(), Scripted())
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_atomic_write_that_fails_leaves_no_temporary_file(tmp_path, monkeypatch):
+    from research import metrics
+
+    target = tmp_path / "metrics.json"
+    monkeypatch.setattr(metrics.os, "replace", lambda *a: (_ for _ in ()).throw(KeyboardInterrupt()))
+    with pytest.raises(KeyboardInterrupt):
+        metrics.write_json_atomic(target, {"a": 1})
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_a_recorder_given_the_wrong_episode_aborts(tmp_path, scripted):
     ep, frames, _, _ = scripted
     path = tmp_path / "episode.rrd"
