@@ -453,6 +453,44 @@ class RunConfig:
     output_dir: Optional[str] = None
 
 
+def to_yaml(obj: Any) -> str:
+    """``OmegaConf.to_yaml(OmegaConf.structured(obj))`` for an instance of
+    one of this module's config dataclasses, the same text, without building
+    OmegaConf's node tree: that took 25 ms for a family's scenario, a
+    seventh of a sweep job (``tests/test_config.py`` compares the two on
+    every scenario and family). Values are converted as OmegaConf converts
+    them to the field's type (an int in a float field is written 1.0)."""
+    import yaml
+    from omegaconf._utils import get_omega_conf_dumper
+
+    return yaml.dump(_plain(obj, type(obj)), default_flow_style=False, allow_unicode=True, sort_keys=False,
+                     Dumper=get_omega_conf_dumper())
+
+
+def _plain(value: Any, hint: Any) -> Any:
+    """``value`` as the plain container OmegaConf makes of a ``hint``-typed field."""
+    import typing
+
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if origin is typing.Union and type(None) in args:  # Optional[X]
+        if value is None:
+            return None
+        (hint,) = [a for a in args if a is not type(None)]
+        origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if value == MISSING:
+        return MISSING
+    if is_dataclass(hint):
+        hints = typing.get_type_hints(hint)
+        return {f.name: _plain(getattr(value, f.name), hints[f.name]) for f in fields(hint)}
+    if origin is list:
+        return [_plain(v, args[0]) for v in value]
+    if hint in (float, int, bool, str):
+        return hint(value)
+    if hint is Any:
+        return value
+    raise TypeError(f"to_yaml: no conversion for a field of type {hint!r}")
+
+
 def register_configs() -> None:
     """Register every schema in Hydra's ConfigStore (idempotent)."""
     cs = ConfigStore.instance()

@@ -19,7 +19,7 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
-from research.config import ConfigError, RunConfig, register_configs, to_run_config
+from research.config import ConfigError, RunConfig, register_configs, to_run_config, to_yaml
 from research.metrics import episode_metrics, path_bound, write_json_atomic, write_text_atomic
 from research.planners import build_planner
 from research.scenario import build_scenario
@@ -87,7 +87,7 @@ def run(cfg: RunConfig, out_dir: Path, config_yaml: str) -> dict:
                 seed=cfg.seed,
                 dt=cfg.sim.dt,
                 config_yaml=config_yaml,
-                scenario_yaml=OmegaConf.to_yaml(OmegaConf.structured(scenario_cfg)),
+                scenario_yaml=to_yaml(scenario_cfg),
                 chunk_steps=cfg.log.chunk_steps,
                 bound=bound,
             )

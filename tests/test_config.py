@@ -128,3 +128,27 @@ def test_every_family_file_composes_and_generates(family):
 def test_a_wrong_family_key_is_rejected():
     with pytest.raises(ConfigCompositionException, match="n_obstacle"):
         compose_run(["family=crowd", "family.n_obstacle=3"])
+
+
+def test_to_yaml_writes_what_omegaconf_writes():
+    """research.config.to_yaml (the scenario written into every log) is
+    OmegaConf's text, on every scenario of conf/, on every family's draws,
+    and on values OmegaConf converts (an int in a float field, None for an
+    Optional)."""
+    from omegaconf import OmegaConf
+
+    from research.config import FamilyConfig, ObstacleConfig, ScenarioConfig, to_yaml
+    from research.families import FAMILIES, generate
+
+    scenarios = [compose_run([f"scenario={p.stem}"])[1].scenario for p in sorted((CONF / "scenario").glob("*.yaml"))]
+    scenarios += [generate(FamilyConfig(name=f), seed) for f in FAMILIES for seed in range(3)]
+    odd = compose_run([])[1].scenario
+    odd.max_time = 60
+    odd.bounds = None
+    odd.obstacles = [ObstacleConfig(center=[1, 2.5], radius=1, velocity=[0, 0])]
+    scenarios.append(odd)
+    assert len(scenarios) > 20
+    for sc in scenarios:
+        assert isinstance(sc, ScenarioConfig)
+        assert to_yaml(sc) == OmegaConf.to_yaml(OmegaConf.structured(sc))
+    assert "max_time: 60.0\n" in to_yaml(odd) and "radius: 1.0\n" in to_yaml(odd)
