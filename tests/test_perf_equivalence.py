@@ -23,10 +23,12 @@ def gains_variants():
     yield GainsConfig(attraction="eq13", d_goal=2.0, eta=2.5, repulsion_length=0.7, velocity_gain=3.0)
     yield GainsConfig(repulsion_cutoff=1.5, velocity_gain=0.3)
     yield GainsConfig(velocity_mode="unit")
+    yield GainsConfig(xi=0.7, eta=0.3, d_max=3.0)  # APF's d_max reaches most discs
 
 
+@pytest.mark.parametrize("forces", [apf.iapf_forces, apf.apf_forces], ids=["iapf", "apf"])
 @pytest.mark.parametrize("gains", list(gains_variants()))
-def test_field_step_has_the_bits_of_the_vectorised_forces(gains):
+def test_field_step_has_the_bits_of_the_vectorised_forces(gains, forces):
     rng = np.random.default_rng(3)
     for trial in range(60):
         n = int(rng.integers(0, 40))
@@ -37,12 +39,14 @@ def test_field_step_has_the_bits_of_the_vectorised_forces(gains):
             position = obs.obstacle_centers[0].copy()
         goal = position.copy() if trial % 11 == 0 else obs.goal  # at the goal: zero attraction
         obs = replace(obs, position=position, goal=goal, obstacle_groups=groups)
-        att, rep = apf.iapf_forces(
+        if trial % 13 == 5 and n:  # inside a disc: eq. 12's distance clamp
+            obs = replace(obs, position=obs.obstacle_centers[0] + 0.5 * obs.obstacle_radii[0])
+        att, rep = forces(
             obs.position[None, :], obs.goal, obs.obstacle_centers, obs.obstacle_radii, obs.radius, gains, groups
         )
-        command, forces = apf.field_step(obs, gains)
-        np.testing.assert_array_equal(forces.attractive, att[0])
-        np.testing.assert_array_equal(forces.repulsive, rep[0])
+        command, got = apf.field_step(obs, gains, forces)
+        np.testing.assert_array_equal(got.attractive, att[0])
+        np.testing.assert_array_equal(got.repulsive, rep[0])
         np.testing.assert_array_equal(command, apf.force_to_velocity(att[0] + rep[0], obs.max_speed, gains))
 
 

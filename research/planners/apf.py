@@ -183,18 +183,43 @@ def _iapf_at_robot(obs: Observation, gains: GainsConfig) -> tuple[float, float, 
         ax, ay = -gains.xi * gx * scale, -gains.xi * gy * scale
     else:
         raise ValueError(f"gains.attraction must be 'eq13' or 'eq14', got {gains.attraction!r}")
-    centers = obs.obstacle_centers
-    if centers.shape[0] == 0:
+    if obs.obstacle_centers.shape[0] == 0:
         return ax, ay, 0.0, 0.0
-    dx, dy = px - centers[:, 0], py - centers[:, 1]
-    dist = np.sqrt(dx * dx + dy * dy)
-    d = dist - obs.obstacle_radii - obs.radius
+    dx, dy, dist, d = _offsets_at_robot(px, py, obs)
     mag = np.exp(d / -gains.repulsion_length)  # = exp(-d / length), negation being exact
     if gains.eta != 1.0:
         mag = gains.eta * mag
     if gains.repulsion_cutoff is not None:
         mag = np.where(d <= gains.repulsion_cutoff, mag, 0.0)
-    mask = nearest_in_group(d[None, :], obs.obstacle_groups)
+    return (ax, ay, *_sum_at_robot(mag, dx, dy, dist, d, obs.obstacle_groups))
+
+
+def _apf_at_robot(obs: Observation, gains: GainsConfig) -> tuple[float, float, float, float]:
+    """``apf_forces`` (eq. 10 + eq. 12) at the single point obs.position,
+    as ``_iapf_at_robot``: the same bits, on (N,) arrays (at N = 10000 the
+    (1, N, 2) broadcasting took 0.8 ms a step)."""
+    px, py = obs.position.tolist()
+    qx, qy = obs.goal.tolist()
+    ax, ay = -gains.xi * (px - qx), -gains.xi * (py - qy)
+    if obs.obstacle_centers.shape[0] == 0:
+        return ax, ay, 0.0, 0.0
+    dx, dy, dist, d = _offsets_at_robot(px, py, obs)
+    dc = np.maximum(d, MIN_DISTANCE)
+    mag = np.where(dc <= gains.d_max, gains.eta * (1.0 / dc - 1.0 / gains.d_max) / (dc * dc), 0.0)
+    return (ax, ay, *_sum_at_robot(mag, dx, dy, dist, d, obs.obstacle_groups))
+
+
+def _offsets_at_robot(px: float, py: float, obs: Observation):
+    """``_offsets`` and the surface distance d(R, O) for the one point (px, py): (N,) arrays."""
+    centers = obs.obstacle_centers
+    dx, dy = px - centers[:, 0], py - centers[:, 1]
+    dist = np.sqrt(dx * dx + dy * dy)
+    return dx, dy, dist, dist - obs.obstacle_radii - obs.radius
+
+
+def _sum_at_robot(mag, dx, dy, dist, d, groups) -> tuple[float, float]:
+    """``_sum_over_obstacles`` for one point, the same bits."""
+    mask = nearest_in_group(d[None, :], groups)
     if mask is not None:
         mag = np.where(mask[0], mag, 0.0)
     # unit(diff): a zero offset divided by 1 is the zero fallback.
@@ -203,8 +228,7 @@ def _iapf_at_robot(obs: Observation, gains: GainsConfig) -> tuple[float, float, 
     ux *= mag
     uy *= mag
     # np.sum over the obstacle axis adds the rows in order: accumulate's last.
-    rx, ry = float(np.add.accumulate(ux)[-1]), float(np.add.accumulate(uy)[-1])
-    return ax, ay, rx, ry
+    return float(np.add.accumulate(ux)[-1]), float(np.add.accumulate(uy)[-1])
 
 
 def _command(fx: float, fy: float, max_speed: float, gains: GainsConfig) -> np.ndarray:
@@ -225,8 +249,9 @@ def _command(fx: float, fy: float, max_speed: float, gains: GainsConfig) -> np.n
 
 def field_step(obs: Observation, gains: GainsConfig, forces_fn=iapf_forces) -> tuple[np.ndarray, Forces]:
     """The forces at the robot (eq. 8) and the velocity command they give."""
-    if forces_fn is iapf_forces:
-        ax, ay, rx, ry = _iapf_at_robot(obs, gains)
+    at_robot = {iapf_forces: _iapf_at_robot, apf_forces: _apf_at_robot}.get(forces_fn)
+    if at_robot is not None:
+        ax, ay, rx, ry = at_robot(obs, gains)
         forces = Forces(attractive=np.array([ax, ay]), repulsive=np.array([rx, ry]))
         return _command(ax + rx, ay + ry, obs.max_speed, gains), forces
     att, rep = forces_fn(
