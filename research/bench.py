@@ -533,7 +533,8 @@ def sweep_throughput(seeds: int, tmp: Path, diagnose: bool, repeats: int = 3, co
     result = {"jobs": jobs, "command": " ".join(sweep_command(2, seeds, Path("DIR"))[1:]), "repeats": repeats,
               "runs": runs, "best_s": {str(w): best[w]["seconds"] for w in (1, 2)},
               "speedup": best[1]["seconds"] / best[2]["seconds"], "speedup_median": median[1] / median[2],
-              # the jobs alone: from the first job's start to the last one's end (no start-up, no exit)
+              # the jobs' span: from the first job's start to the last one's end (no start-up, no exit;
+              # one worker loads rerun and numba in its first jobs, two workers before their first)
               "speedup_of_the_jobs": min(r["span_s"] for r in runs if r["workers"] == 1)
               / min(r["span_s"] for r in runs if r["workers"] == 2),
               "joblib": None, "overhead": None}
@@ -814,8 +815,9 @@ def render(result: dict) -> str:
               "time (from its files); jobs in flight: how many ran at once on average."]
     lines += ["", f"speed-up 2 vs 1 workers: {s['speedup']:.2f} (fastest of {s['repeats']} runs each: "
               f"{s['best_s']['1']:.2f} s and {s['best_s']['2']:.2f} s); {s['speedup_median']:.2f} from the medians; "
-              f"{s['speedup_of_the_jobs']:.2f} for the jobs alone (from the first job's start to the last one's end, "
-              "without the sweep's start-up and exit)", ""]
+              f"{s['speedup_of_the_jobs']:.2f} for the jobs' span (from the first job's start to the last one's end: "
+              "without the sweep's start-up and exit, but with one worker its first jobs load rerun and numba, which "
+              "two workers load before)", ""]
     if s.get("joblib"):
         j = s["joblib"]
         lines += ["The same sweep through Hydra's joblib launcher, for comparison:", "", f"`python {j['command']}`",
