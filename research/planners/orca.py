@@ -34,8 +34,9 @@ mirrored velocities exist only inside the simulator.
 
 Static obstacles. ``polygons`` (default): each static obstacle (a disc, or a
 wall's chain of discs) becomes one convex RVO2 polygon, the convex hull of
-the regular polygons circumscribing its discs: RVO2's own one-sided treatment of static obstacles,
-with ``time_horizon_obst``, whatever ``reciprocal`` says. The hull is exact
+the regular polygons circumscribing its discs: RVO2's own one-sided
+treatment of static obstacles, with ``time_horizon_obst``, whatever
+``reciprocal`` says. The hull is exact
 for a single disc and a straight wall (up to the polygon's
 1 / cos(pi / sides) excess) and conservative for any other group.
 ``agents``: a static disc is an agent with zero velocity (mirrored as
@@ -68,8 +69,9 @@ obstacle tree splits edges differently) for the polygons
 (tests/test_baselines.py compares them).
 
 State. The simulator is kept across steps, in the planner state, not in
-the planner: building one costs 0.1 ms at two_static, against 20-40 us
-for a step that only updates it. This departs from "the state holds no
+the planner: building one costs 0.7 ms at two_static and 30 ms at
+narrow_corridor (the hulls of its 308 wall discs, in Python), against 25-37
+us for a step that only updates it (medians over an episode). This departs from "the state holds no
 mutable object but the generator": the simulator is a workspace whose every
 input to the robot's choice (its position, velocity and preferred velocity;
 the candidate agents' positions and velocities; the polygons in range, fixed)
@@ -172,8 +174,9 @@ def check_config(cfg: ORCAConfig) -> None:
 # The robot's agent neighbours are RVO2's choice among these many candidates
 # more than max_neighbors (module docstring, "Which obstacles RVO2 sees"):
 # the float64 ranking here and RVO2's float32 ranking can only swap discs
-# whose distances agree to about 1e-5 m; 4 such discs at the 10th place are
-# never seen in practice.
+# whose distances agree to float32's resolution (8e-6 m at 67 m from the
+# origin, the corner of the bench's largest scene); it would take 5 discs
+# that close to the max_neighbors-th distance to miss one of RVO2's picks.
 EXTRA_CANDIDATES = 4
 REACH_SLACK = 1e-3  # [m] candidates reach this beyond neighbor_dist (RVO2's float32 distances)
 PARKED = (1.0e7, 1.0e7)  # [m] where an unused agent slot waits: out of every range
@@ -195,6 +198,7 @@ class StaticHulls:
     centers: np.ndarray
     radii: np.ndarray
     edges: int  # of all the hulls
+
     @classmethod
     def of(cls, centers: np.ndarray, radii: np.ndarray, groups: np.ndarray, sides: int) -> "StaticHulls":
         hulls = static_polygons(centers, radii, groups, sides)
