@@ -13,8 +13,10 @@ seed: 0                  # the run's np.random.Generator seed (SA is the only st
 hydra:
   job:
     chdir: false
+  # run directories are named after the scene that runs: the family's name
+  # when a family draws it (family=crowd), else the scenario's
   run:
-    dir: runs/single/${now:%Y-%m-%d_%H-%M-%S}_${scenario.name}_${planner.name}_s${seed}
+    dir: runs/single/${now:%Y-%m-%d_%H-%M-%S}_${oc.select:family.name,${scenario.name}}_${planner.name}_s${seed}
   sweep:
     dir: runs/multirun/${now:%Y-%m-%d_%H-%M-%S}
-    subdir: ${hydra.job.num}_${scenario.name}_${planner.name}_s${seed}
+    subdir: ${hydra.job.num}_${oc.select:family.name,${scenario.name}}_${planner.name}_s${seed}

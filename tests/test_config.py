@@ -152,3 +152,20 @@ def test_to_yaml_writes_what_omegaconf_writes():
         assert isinstance(sc, ScenarioConfig)
         assert to_yaml(sc) == OmegaConf.to_yaml(OmegaConf.structured(sc))
     assert "max_time: 60.0\n" in to_yaml(odd) and "radius: 1.0\n" in to_yaml(odd)
+
+
+@pytest.mark.parametrize("overrides, scene", [([], "two_static"), (["family=crowd"], "crowd"),
+                                               (["scenario=u_trap", "planner=orca"], "u_trap")])
+def test_run_directories_are_named_after_the_scene_that_runs(overrides, scene):
+    """A family draws its own scene: its run directories carry the family's
+    name, not the default scenario's (which does not run)."""
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf, open_dict
+
+    with initialize_config_dir(version_base="1.3", config_dir=str(CONF)):
+        cfg = compose(config_name="config", overrides=overrides, return_hydra_config=True)
+    with open_dict(cfg):
+        cfg.hydra.job.num = 7
+    planner = OmegaConf.select(cfg, "planner.name")
+    assert OmegaConf.select(cfg, "hydra.run.dir").endswith(f"_{scene}_{planner}_s0")
+    assert OmegaConf.select(cfg, "hydra.sweep.subdir") == f"7_{scene}_{planner}_s0"
