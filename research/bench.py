@@ -4,8 +4,10 @@ performance benchmark.
 Wall-clock timing lives here, never in the tests. One run measures, on this
 machine, and prints as markdown (and writes as JSON, atomically):
 
-1. ``step_cost``: the wall time of one planner step [us] (median, q10, q90
-   over ``repeats`` calls on the same observation and state) for every
+1. ``step_cost``: the wall time of one planner step [us] (q10, q90 over
+   ``repeats`` calls on the same observation and state, the median the
+   lowest of ``BLOCKS`` block medians: every cell of sections 1 and 2 is
+   timed in blocks, one block of each per pass over all of them) for every
    planner in ``research.planners.REGISTRY`` at N = 2, 10, 100, 1000, 10000
    obstacle discs, static and moving, one fixed seeded scene per N and kind
    (``scene``). iapf_mvvo is measured twice: as it starts (mode iapf) and
@@ -39,10 +41,10 @@ machine, and prints as markdown (and writes as JSON, atomically):
 7. ``machine``: CPU, cores, RAM, Python, numpy, numba, rerun, pyrvo, git commit.
 
 JSON keys: ``machine``, ``options``, ``step_cost`` (rows: planner, mode, n,
-moving, median_us, q10_us, q90_us, repeats, reset_s), ``skipped`` (planner,
+moving, median_us, q10_us, q90_us, repeats, reset_s, block_medians_us), ``skipped`` (planner,
 reason), ``skipped_cells`` (planner, mode, n, moving, reason: a reset too slow),
 ``orca_reference`` (rows: n, moving, agents, median_us, q10_us, q90_us,
-repeats), ``targets`` (rows: name, kind, value, limit, comparison, met),
+repeats, block_medians_us), ``targets`` (rows: name, kind, value, limit, comparison, met),
 ``logging`` (rows: planner, steps, unlogged_ms, logged_ms, ratio,
 log_us_per_step), ``sweep`` (jobs, command, repeats, runs: [workers, repeat, seconds,
 cpu_s, cores_used, load_before, mean_job_s, jobs_in_flight, span_s, episodes_per_s], best_s: {"1", "2"},
@@ -56,6 +58,7 @@ rrd_bytes), ``compile`` (null without numba, else cold_s, warm_s, cache_bytes), 
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import math
 import os
@@ -66,8 +69,9 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import replace
+from dataclasses import dataclass, field, replace
 from importlib import metadata
+from typing import Callable
 from pathlib import Path
 
 import numpy as np
@@ -89,6 +93,13 @@ DEFAULT_OUT = Path("runs/bench/bench.json")
 SIZES = (2, 10, 100, 1000, 10000)
 QUICK_SIZES = (2, 10, 100, 1000)
 KINDS = ("static", "moving")
+# Every cell of sections 1 and 2 is timed in this many blocks, one block of
+# each cell per pass over all of them; a cell's median is the lowest of its
+# blocks' medians. A burst of other work on the shared machine (a few
+# seconds, seen slowing every moving cell of one planner by half in run 14)
+# then lands on one block of the cells it meets, not on all their calls, and
+# a ratio of two cells is not decided by which of them it met.
+BLOCKS = 3
 
 # The perf scene: discs scattered uniformly over a square at a fixed density,
 # so the neighbourhood of the robot looks the same at every N and only the
@@ -221,15 +232,46 @@ def build_registered(name: str):
     return build_planner(cfg.planner, cfg.gains)
 
 
-def step_costs(sizes, budget_s: float, lo: int, hi: int, seed: int, reset_limit_s: float,
+@dataclass
+class Cell:
+    """One timed cell of sections 1 and 2: its row without the timing, the
+    call to time (``time_block(k)``: the wall times [us] of k calls) and the
+    calls it gets in all."""
+
+    row: dict
+    time_block: Callable[[int], np.ndarray]
+    repeats: int
+    samples: list = field(default_factory=list)
+    block_medians: list = field(default_factory=list)
+
+    def timed_row(self) -> dict:
+        """The row: q10, q90 and the repeats over every call, the median the
+        lowest of the blocks' medians (``BLOCKS``)."""
+        us = np.concatenate(self.samples)
+        return {**self.row, **quantiles(us), "median_us": min(self.block_medians),
+                "block_medians_us": list(self.block_medians)}
+
+
+def time_cells(cells: list, blocks: int = BLOCKS, log=print) -> None:
+    """``blocks`` passes over ``cells``, each timing one block of every cell
+    (its repeats split evenly, at least one call a block)."""
+    for b in range(blocks):
+        for cell in cells:
+            us = cell.time_block(max(1, math.ceil(cell.repeats / blocks)))
+            cell.samples.append(us)
+            cell.block_medians.append(float(np.median(us)))
+        log(f"  timing pass {b + 1} of {blocks} done")
+
+
+def step_cells(sizes, budget_s: float, lo: int, hi: int, seed: int, reset_limit_s: float,
                log=print) -> tuple[list, list, list]:
-    """Rows of ``step_cost``, ``skipped`` (planners that cannot be built) and
-    ``skipped_cells`` (section 1). A planner's state is built once per scene
-    (``planner_state``, its reset: ORCA's builds RVO2's obstacle tree) and
+    """The cells of ``step_cost``, ``skipped`` (planners that cannot be built)
+    and ``skipped_cells`` (section 1). A planner's state is built once per
+    scene (``planner_state``, its reset: ORCA's builds RVO2's polygons) and
     its wall time reported as ``reset_s``. A cell is skipped when the reset
     at the previous N, grown as N^2, would take longer than reset_limit_s."""
     scene, planner_state, time_step, _ = scene_source()
-    rows, skipped, skipped_cells = [], [], []
+    cells, skipped, skipped_cells = [], [], []
     planners = {}
     for name in REGISTRY:
         try:
@@ -262,11 +304,11 @@ def step_costs(sizes, budget_s: float, lo: int, hi: int, seed: int, reset_limit_
                     t0 = time.perf_counter()
                     planner.step(obs, state)
                     estimate = (time.perf_counter() - t0) * 1e6
-                    us = time_step(planner, obs, state, repeats_for(estimate, budget_s, lo, hi))
-                    rows.append({"planner": name, "mode": mode, "n": n, "moving": moving, **quantiles(us),
-                                 "reset_s": reset_s})
-            log(f"  {name} ({mode}) done")
-    return rows, skipped, skipped_cells
+                    cells.append(Cell({"planner": name, "mode": mode, "n": n, "moving": moving, "reset_s": reset_s},
+                                      functools.partial(time_step, planner, obs, state),
+                                      repeats_for(estimate, budget_s, lo, hi)))
+            log(f"  {name} ({mode}) set up")
+    return cells, skipped, skipped_cells
 
 
 def profile_step(row: dict, seed: int, calls: int, top: int = 15) -> dict:
@@ -305,14 +347,14 @@ def profile_step(row: dict, seed: int, calls: int, top: int = 15) -> dict:
     }
 
 
-def orca_reference(sizes, budget_s: float, lo: int, hi: int, seed: int) -> list:
-    """Rows of ``orca_reference`` (section 2); [] when pyrvo is not installed."""
+def orca_cells(sizes, budget_s: float, lo: int, hi: int, seed: int) -> list:
+    """The cells of ``orca_reference`` (section 2); [] when pyrvo is not installed."""
     try:
         import pyrvo
     except ImportError:
         return []
     scene = scene_source()[0]
-    rows = []
+    cells = []
     for n in sizes:
         for kind in KINDS:
             obs, _ = scene(n, kind == "moving", seed)
@@ -331,13 +373,18 @@ def orca_reference(sizes, budget_s: float, lo: int, hi: int, seed: int) -> list:
             t0 = time.perf_counter()
             sim.do_step()
             repeats = repeats_for((time.perf_counter() - t0) * 1e6, budget_s, lo, hi)
-            us = np.empty(repeats)
-            for i in range(repeats):
-                t0 = time.perf_counter_ns()
-                sim.do_step()
-                us[i] = (time.perf_counter_ns() - t0) * 1e-3
-            rows.append({"n": n, "moving": kind == "moving", "agents": n + 1, **quantiles(us)})
-    return rows
+            cells.append(Cell({"n": n, "moving": kind == "moving", "agents": n + 1},
+                              functools.partial(_time_do_step, sim), repeats))
+    return cells
+
+
+def _time_do_step(sim, repeats: int) -> np.ndarray:
+    us = np.empty(repeats)
+    for i in range(repeats):
+        t0 = time.perf_counter_ns()
+        sim.do_step()
+        us[i] = (time.perf_counter_ns() - t0) * 1e-3
+    return us
 
 
 def target(name: str, kind: str, value: float) -> dict:
@@ -776,6 +823,8 @@ def render(result: dict) -> str:
             cells = [_cell(orca[n, moving]) if (n, moving) in orca else "" for n in sizes]
             lines.append("| ORCA reference: RVO2 do_step, N+1 agents | " + " | ".join(cells) + " |")
         lines.append("")
+    lines += [f"Median: the lowest of {BLOCKS} block medians (every cell is timed in {BLOCKS} blocks, one block "
+              "of each per pass over all cells, the ORCA reference's included); q10-q90: over all its calls.", ""]
     for s in result["skipped"]:
         lines.append(f"- skipped {s['planner']}: {s['reason']}")
     for c in result["skipped_cells"]:
@@ -931,16 +980,20 @@ def main(argv: list[str] | None = None) -> int:
         tmp = Path(tmp)
         progress("0. compile cost of the numba code")
         result["compile"] = compile_cost(tmp)
-        progress("1. planner steps")
-        result["step_cost"], result["skipped"], result["skipped_cells"] = step_costs(
+        progress("1-2. planner steps and the ORCA reference: set-up")
+        cells, result["skipped"], result["skipped_cells"] = step_cells(
             sizes, budget, lo, hi, args.seed, reset_limit, progress)
+        reference = orca_cells(sizes, budget, lo, hi, args.seed)
+        progress(f"1-2. timing {len(cells) + len(reference)} cells, {BLOCKS} interleaved passes")
+        time_cells(cells + reference, BLOCKS, progress)
+        result["step_cost"] = [c.timed_row() for c in cells]
+        result["orca_reference"] = [c.timed_row() for c in reference]
+        del cells, reference
         if args.profile:
             slowest = max(result["step_cost"], key=lambda r: r["median_us"])
             progress(f"   profiling {slowest['planner']} ({slowest['mode']}), N={slowest['n']}")
             calls = max(3, min(200, int(2e6 / slowest["median_us"])))
             result["profile"] = profile_step(slowest, args.seed, calls)
-        progress("2. ORCA reference")
-        result["orca_reference"] = orca_reference(sizes, budget, lo, hi, args.seed)
         targets = step_targets(result["step_cost"], result["orca_reference"], sizes)
         progress("3. logging cost")
         result["logging"] = logging_cost(log_repeats, tmp)

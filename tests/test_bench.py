@@ -8,13 +8,14 @@ planner has its rows, and that the numbers are finite and positive.
 import json
 import math
 
+import numpy as np
 import pytest
 
-from research.bench import QUICK_SIZES, main, render
+from research.bench import BLOCKS, QUICK_SIZES, main, render
 from research.planners import REGISTRY
 
-STEP_KEYS = {"planner", "mode", "n", "moving", "median_us", "q10_us", "q90_us", "repeats", "reset_s"}
-ORCA_KEYS = {"n", "moving", "agents", "median_us", "q10_us", "q90_us", "repeats"}
+STEP_KEYS = {"planner", "mode", "n", "moving", "median_us", "q10_us", "q90_us", "repeats", "reset_s", "block_medians_us"}
+ORCA_KEYS = {"n", "moving", "agents", "median_us", "q10_us", "q90_us", "repeats", "block_medians_us"}
 TARGET_KEYS = {"name", "kind", "value", "limit", "comparison", "met"}
 LOG_KEYS = {"planner", "steps", "unlogged_ms", "logged_ms", "ratio", "log_us_per_step"}
 LONG_KEYS = {"steps", "requested_steps", "obstacles", "planner", "outcome", "seconds", "peak_rss_kib",
@@ -62,7 +63,10 @@ def test_every_planner_has_a_row_per_size_and_kind(report):
     assert {m for p, m, _, _ in cells if p == "iapf_mvvo"} == {"iapf", "mvvo"}
     for r in rows:
         assert all(positive(r[k]) for k in ("median_us", "q10_us", "q90_us", "repeats"))
-        assert r["q10_us"] <= r["median_us"] <= r["q90_us"]
+        assert r["q10_us"] <= r["q90_us"]
+        # the median is the lowest block's: one block of every cell per pass
+        assert len(r["block_medians_us"]) == BLOCKS and r["median_us"] == min(r["block_medians_us"])
+        assert r["repeats"] >= BLOCKS
         assert math.isfinite(r["reset_s"]) and r["reset_s"] >= 0
 
 
@@ -133,3 +137,29 @@ def test_compile_cost_is_measured_apart_from_the_steps(report):
     # a cold compile writes the cache a warm start then only loads
     assert positive(c["cold_s"]) and positive(c["warm_s"]) and c["cache_bytes"] > 0
     assert c["warm_s"] < c["cold_s"]
+
+
+def test_cells_are_timed_in_interleaved_blocks_and_keep_the_lowest_block_median():
+    """Hand-made cells: every pass times one block of each cell in turn, a
+    cell's 10 calls are split into blocks of ceil(10 / 3) = 4, and its
+    median is the lowest block median (a slow block, as under a burst of
+    other work, does not raise it); q10 and q90 are over every call."""
+    from research.bench import Cell, time_cells
+
+    order = []
+
+    def timer(name, per_block):
+        blocks = iter(per_block)
+
+        def time_block(k):
+            order.append(name)
+            return np.full(k, next(blocks), dtype=float)
+        return time_block
+
+    a = Cell({"n": 1}, timer("a", [5.0, 9.0, 4.0]), repeats=10)
+    b = Cell({"n": 2}, timer("b", [2.0, 2.0, 30.0]), repeats=10)
+    time_cells([a, b], blocks=3, log=lambda *_: None)
+    assert order == ["a", "b", "a", "b", "a", "b"]
+    ra, rb = a.timed_row(), b.timed_row()
+    assert ra["median_us"] == 4.0 and ra["block_medians_us"] == [5.0, 9.0, 4.0] and ra["repeats"] == 12
+    assert rb["median_us"] == 2.0 and rb["q90_us"] == 30.0 and rb["q10_us"] == 2.0 and rb["n"] == 2
