@@ -373,12 +373,28 @@ def orca_cells(sizes, budget_s: float, lo: int, hi: int, seed: int) -> list:
             t0 = time.perf_counter()
             sim.do_step()
             repeats = repeats_for((time.perf_counter() - t0) * 1e6, budget_s, lo, hi)
+            for _ in range(repeats // BLOCKS):  # see _time_do_step
+                sim.do_step()
+            start = [(sim.get_agent_position(j).to_tuple(), sim.get_agent_velocity(j).to_tuple())
+                     for j in range(sim.get_num_agents())]
             cells.append(Cell({"n": n, "moving": kind == "moving", "agents": n + 1},
-                              functools.partial(_time_do_step, sim), repeats))
+                              functools.partial(_time_do_step, sim, start), repeats))
     return cells
 
 
-def _time_do_step(sim, repeats: int) -> np.ndarray:
+def _time_do_step(sim, start: list, repeats: int) -> np.ndarray:
+    """``repeats`` do_steps from the state ``start`` (every agent put back
+    at its position and velocity there first, untimed). do_step moves the
+    agents and ORCA pushes the scene's close pairs apart, so the cost falls
+    as the simulation goes on (at N = 100 moving: 32 us a step from the
+    scene, 13 us some thousand steps later). ``start`` is the state after a
+    third of the cell's R calls (``orca_cells``): every block times steps
+    R/3 to 2R/3, around the median step of the one continuous timing of R
+    calls the bench made until run 17, and all blocks time the same steps
+    (a block started where the last one stopped would time cheaper ones)."""
+    for j, (position, velocity) in enumerate(start):
+        sim.set_agent_position(j, position)
+        sim.set_agent_velocity(j, velocity)
     us = np.empty(repeats)
     for i in range(repeats):
         t0 = time.perf_counter_ns()
