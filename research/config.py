@@ -345,9 +345,10 @@ class ORCAConfig:
     # has moved this far. RVO2 builds its obstacle tree in time quadratic in
     # the edges (14.7 s for 1000 discs of 16 edges), so with every polygon a
     # scene of many static discs could not even be set up. Measured on a walk
-    # through the bench's scene of 1000 static discs, mean step 82 us at
-    # 0.5 m (rebuilds included), 85 at 0.25, 92 at 1, 123 at 3; the commands
-    # equal those with every polygon up to RVO2's rounding (7e-8 m/s).
+    # through the bench's scene of 1000 static discs (600 steps of 2.5 cm),
+    # mean step 42 us at 0.5 m (rebuilds included), 68 at 0.25, 47 at 1, 91
+    # at 3; every polygon: 34 us after a 13.9 s reset. The commands equal
+    # those with every polygon up to RVO2's rounding (7e-8 m/s).
     # null: every polygon, in one tree built once.
     polygon_slack: Optional[float] = 0.5
 
@@ -456,9 +457,9 @@ class RunConfig:
 def to_yaml(obj: Any) -> str:
     """``OmegaConf.to_yaml(OmegaConf.structured(obj))`` for an instance of
     one of this module's config dataclasses, the same text, without building
-    OmegaConf's node tree: that took 25 ms for a family's scenario, a
-    seventh of a sweep job (``tests/test_config.py`` compares the two on
-    every scenario and family). Values are converted as OmegaConf converts
+    OmegaConf's node tree: 1.4 ms against 7 ms for a family's scenario
+    (``tests/test_config.py`` compares the two on every scenario and
+    family). Values are converted as OmegaConf converts
     them to the field's type (an int in a float field is written 1.0)."""
     import yaml
     from omegaconf._utils import get_omega_conf_dumper

@@ -187,7 +187,7 @@ EXTRA_CANDIDATES = 4
 REACH_SLACK = 1e-3  # [m] candidates reach this beyond neighbor_dist (RVO2's float32 distances)
 PARKED = (1.0e7, 1.0e7)  # [m] where an unused agent slot waits: out of every range
 # Static obstacles of at most this many polygon edges in all are held in one
-# obstacle tree, built once (about 1 ms for 32 discs of 16 edges): the
+# obstacle tree, built once (14 ms for 32 discs of 16 edges, measured): the
 # choice by polygon_slack bounds the tree's quadratic build in large scenes,
 # and only costs rebuilds in small ones.
 ALL_POLYGON_EDGES = 512
@@ -309,7 +309,7 @@ class ORCA:
         """The simulator was built for these obstacles: the same static set,
         the polygons' discs where they were (at N = 10000 this check was
         240 us of a 260 us step, with a row-wise np.any and a boolean index;
-        now 20-30 us)."""
+        now 27-33 us)."""
         static = static_discs(obs.obstacle_velocities)
         if static.shape != state.static.shape or not np.array_equal(static, state.static):
             return False
