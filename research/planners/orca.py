@@ -181,7 +181,7 @@ def check_config(cfg: ORCAConfig) -> None:
 # more than max_neighbors (module docstring, "Which obstacles RVO2 sees"):
 # the float64 ranking here and RVO2's float32 ranking can only swap discs
 # whose distances agree to float32's resolution (8e-6 m at 67 m from the
-# origin, the corner of the bench's largest scene); it would take 5 discs
+# origin, half the side of the bench's largest scene); it would take 5 discs
 # that close to the max_neighbors-th distance to miss one of RVO2's picks.
 EXTRA_CANDIDATES = 4
 REACH_SLACK = 1e-3  # [m] candidates reach this beyond neighbor_dist (RVO2's float32 distances)
