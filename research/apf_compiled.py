@@ -1,17 +1,19 @@
 """The Improved APF force at the robot (section 3.3: eq. 13 or 14, plus eq. 15)
-compiled with numba, for IAPF-MVVO on the compiled backend.
+compiled with numba, for IAPF-MVVO and the ``iapf`` planner on the compiled
+backend (``planner.vo.backend``, ``planner.backend``).
 
-``research.planners.apf._iapf_at_robot`` is the reference (numpy, and the one
-the ``iapf`` planner always uses). IAPF-MVVO needs IAPF's command at every
+``research.planners.apf._iapf_at_robot`` is the reference (numpy, what
+``planner.backend=numpy`` runs). IAPF-MVVO needs IAPF's command at every
 step, in MVVO mode too (its switching rules test it), and there the numpy
 field is a third of the step at N = 100 (about 12 us of small-array calls);
-compiled it is one call of about 1 us. Same formulas, same order of the sum
+compiled it is one call of about 2 us, and the ``iapf`` step 6-7 us instead
+of 13-20. Same formulas, same order of the sum
 over obstacles (one disc per group: the nearest, the first of equal ones);
 ``exp`` comes from LLVM's libm instead of numpy's, so forces agree to a few
 ulps, not bit for bit (tests/test_vo_compiled.py compares them).
 
-Imported only by research.planners.hybrid when ``vo.backend`` resolves to
-numba; compiled on first use and cached on disk like research.vo_compiled.
+Imported only by research.planners.hybrid and research.planners.apf when
+their backend resolves to numba; compiled on first use and cached on disk like research.vo_compiled.
 """
 
 from __future__ import annotations

@@ -209,12 +209,13 @@ class VOConfig:
     backend: str = "auto"
 
 
-VO_BACKENDS = ("auto", "numba", "numpy")
+BACKENDS = ("auto", "numba", "numpy")
 
 
-def check_vo_backend(cfg: VOConfig) -> None:
-    if cfg.backend not in VO_BACKENDS:
-        raise ConfigError(f"planner.vo.backend must be one of {', '.join(VO_BACKENDS)}, got {cfg.backend!r}")
+def check_backend(backend: str, key: str) -> None:
+    """``backend`` (the value of the config key ``key``) is one of BACKENDS."""
+    if backend not in BACKENDS:
+        raise ConfigError(f"{key} must be one of {', '.join(BACKENDS)}, got {backend!r}")
 
 
 @dataclass
@@ -366,6 +367,15 @@ class APFPlannerConfig(PlannerConfig):
 @dataclass
 class IAPFPlannerConfig(PlannerConfig):
     name: str = "iapf"
+    # Which implementation computes the force at the robot (eq. 13/14 + 15)
+    # and its command: "numpy" (research.planners.apf, the reference),
+    # "numba" (research.apf_compiled, the same formulas in one compiled call,
+    # the one IAPF-MVVO's IAPF mode runs: forces within a few ulps of the
+    # reference, a step about 2x faster at N <= 1000; a ConfigError naming
+    # `pip install numba` when numba is missing), "auto" (numba when it is
+    # installed). numba's import costs a fresh process about 0.5-0.7 s once,
+    # which a sweep worker pays at its warm-up, before its first job.
+    backend: str = "auto"
 
 
 @dataclass
@@ -540,7 +550,9 @@ def validate_run_config(cfg: RunConfig) -> None:
     for name in ("d_goal", "d_max", "repulsion_length"):
         _check_positive(getattr(cfg.gains, name), f"gains.{name}")
     if isinstance(getattr(cfg.planner, "vo", None), VOConfig):
-        check_vo_backend(cfg.planner.vo)
+        check_backend(cfg.planner.vo.backend, "planner.vo.backend")
+    if isinstance(cfg.planner, IAPFPlannerConfig):
+        check_backend(cfg.planner.backend, "planner.backend")
 
 
 def to_run_config(cfg: DictConfig) -> RunConfig:

@@ -1,7 +1,8 @@
-"""planner.vo.backend: the compiled MV decision drives the same episodes as
-the numpy reference, the velocity-space picture is drawn only when read, and
-the backend is chosen, checked and resolved as VOConfig says.
-(tests/test_vo_compiled.py checks the compiled decisions one by one.)"""
+"""planner.vo.backend and planner.backend: the compiled MV decision and the
+compiled IAPF field drive the same episodes as the numpy reference, the
+velocity-space picture is drawn only when read, and the backend is chosen,
+checked and resolved as the configs say. (tests/test_vo_compiled.py checks
+the compiled decisions and forces one by one.)"""
 
 import subprocess
 import sys
@@ -11,9 +12,11 @@ import pytest
 
 from research import perf_scenes as ps
 from research import velocity_obstacle as vo
-from research.config import ConfigError, VOConfig
+from research.config import ConfigError, GainsConfig, VOConfig
 from research.planners import build_planner
+from research.planners import backend as backends
 from research.planners import velocity_obstacle as vop
+from research.planners.apf import IAPF
 from research.planners.base import VODiagnostics
 from research.planners.hybrid import IAPFMVVO
 from research.planners.velocity_obstacle import VOPlanner, choose_velocity, compiled_backend
@@ -23,7 +26,8 @@ from tests.conftest import ROOT, Frames, compose_run
 
 
 def episode(scenario, planner, backend):
-    _, cfg = compose_run([f"scenario={scenario}", f"planner={planner}", f"planner.vo.backend={backend}"])
+    key = "planner.backend" if planner == "iapf" else "planner.vo.backend"
+    _, cfg = compose_run([f"scenario={scenario}", f"planner={planner}", f"{key}={backend}"])
     sink = Frames()
     ep = simulate(build_scenario(cfg.scenario), build_planner(cfg.planner, cfg.gains), cfg.sim,
                   np.random.default_rng(0), sink=sink)
@@ -46,6 +50,16 @@ def test_numba_backend_drives_the_episode_of_the_numpy_reference(scenario, plann
     assert len(ref_decisions) > 20
     for (*_, a), (*_, b) in zip(fast_decisions, ref_decisions):
         np.testing.assert_allclose(a, b, rtol=0.0, atol=1e-9)
+
+
+@pytest.mark.parametrize("scenario", ["two_static", "static_and_moving", "local_minimum"])
+def test_numba_backend_drives_the_iapf_episode_of_the_numpy_reference(scenario):
+    pytest.importorskip("numba")
+    ref, _ = episode(scenario, "iapf", "numpy")
+    fast, _ = episode(scenario, "iapf", "numba")
+    assert fast.outcome == ref.outcome and fast.steps == ref.steps > 100
+    np.testing.assert_allclose(fast.positions, ref.positions, rtol=0.0, atol=1e-9)
+    np.testing.assert_allclose(fast.velocities, ref.velocities, rtol=0.0, atol=1e-9)
 
 
 def eager_picture(obs, cfg):
@@ -107,6 +121,13 @@ def test_an_unknown_backend_is_a_config_error_naming_the_field(planner):
         compose_run([f"planner={planner}", "planner.vo.backend=bogus"])
 
 
+def test_an_unknown_iapf_backend_is_a_config_error_naming_the_field():
+    with pytest.raises(ConfigError, match=r"planner\.backend.*auto, numba, numpy.*'bogus'"):
+        compose_run(["planner=iapf", "planner.backend=bogus"])
+    with pytest.raises(ConfigError, match=r"planner\.backend.*'bogus'"):
+        IAPF(GainsConfig(), "bogus")
+
+
 def test_planners_built_by_hand_check_the_backend_too():
     with pytest.raises(ConfigError, match=r"planner\.vo\.backend"):
         VOPlanner(VOConfig(backend="bogus"), "mv")
@@ -122,11 +143,17 @@ def test_auto_is_the_compiled_module_when_numba_imports():
     assert compiled_backend(VOConfig(backend="auto")) is vo_compiled
     assert compiled_backend(VOConfig(backend="numba")) is vo_compiled
     assert compiled_backend(VOConfig(backend="numpy")) is None
+    for backend, module in (("auto", "research.apf_compiled"), ("numba", "research.apf_compiled"),
+                            ("numpy", "research.planners.apf")):
+        assert IAPF(GainsConfig(), backend)._field_step.__module__ == module
 
 
 def test_without_numba_auto_falls_back_to_numpy_and_numba_says_how_to_install_it(monkeypatch):
-    monkeypatch.setattr(vop, "_load_compiled", lambda: None)
+    monkeypatch.setattr(backends, "numba_installed", lambda: False)
     assert compiled_backend(VOConfig(backend="auto")) is None
+    assert IAPF(GainsConfig(), "auto")._field_step.__module__ == "research.planners.apf"
+    with pytest.raises(ConfigError, match=r"planner\.backend 'numba'.*pip install numba.*planner\.backend=numpy"):
+        IAPF(GainsConfig(), "numba")
     with pytest.raises(ConfigError, match="pip install numba"):
         compiled_backend(VOConfig(backend="numba"))
     with pytest.raises(ConfigError, match="pip install numba"):
@@ -142,8 +169,9 @@ def test_without_numba_auto_falls_back_to_numpy_and_numba_says_how_to_install_it
     assert diag.fallback == ref.fallback
 
 
-def test_planners_without_an_mv_decision_never_import_numba():
-    """apf, iapf and vo_tg runs (with backend auto) leave numba unimported."""
+def test_planners_without_compiled_code_never_import_numba():
+    """apf and vo_tg runs (with backend auto), and iapf runs on the numpy
+    backend, leave numba unimported."""
     script = """
 import sys
 import numpy as np
@@ -152,7 +180,8 @@ from research.scenario import build_scenario
 from research.simulate import simulate
 from tests.conftest import compose_run
 for planner in ("apf", "iapf", "vo_tg"):
-    _, cfg = compose_run(["scenario=two_static", f"planner={planner}", "scenario.max_time=2.0"])
+    extra = ["planner.backend=numpy"] if planner == "iapf" else []
+    _, cfg = compose_run(["scenario=two_static", f"planner={planner}", "scenario.max_time=2.0", *extra])
     simulate(build_scenario(cfg.scenario), build_planner(cfg.planner, cfg.gains), cfg.sim, np.random.default_rng(0))
 assert "numba" not in sys.modules and "research.vo_compiled" not in sys.modules, "numba was imported"
 """

@@ -20,12 +20,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import ClassVar
+from functools import cached_property
+from typing import Callable, ClassVar
 
 import numpy as np
 
 from research.config import GainsConfig
 from research.geometry import unit
+from research.planners.backend import use_numba
 from research.planners.base import Diagnostics, Forces, Observation
 
 # Surface distances below this are clamped in eq. 12, whose 1/d^3 growth is
@@ -284,16 +286,30 @@ class APF:
 class IAPF:
     """Improved APF (section 3.3): eq. 13 or 14 attraction, eq. 15 repulsion.
     Bounded attraction removes the gravity imbalance of eq. 10; local minima
-    remain. Stateless; no escape."""
+    remain. Stateless; no escape. ``backend`` (planner.backend): "numpy" runs
+    ``field_step``, "numba" research.apf_compiled's (the same formulas
+    compiled, forces within a few ulps), "auto" numba when installed."""
 
     gains: GainsConfig
+    backend: str = "auto"
     name: ClassVar[str] = "iapf"
     modes: ClassVar[tuple[str, ...]] = ("iapf",)
     can_escape: ClassVar[bool] = False
+
+    def __post_init__(self) -> None:
+        self._field_step  # a wrong backend, or numba missing, stops before the episode
+
+    @cached_property
+    def _field_step(self) -> Callable[[Observation, GainsConfig], tuple[np.ndarray, Forces]]:
+        if not use_numba(self.backend, "planner.backend"):
+            return field_step
+        from research import apf_compiled
+
+        return apf_compiled.field_step
 
     def reset(self, obs: Observation, rng: np.random.Generator) -> None:
         return None
 
     def step(self, obs: Observation, state: None) -> tuple[np.ndarray, None, Diagnostics]:
-        command, forces = field_step(obs, self.gains)
+        command, forces = self._field_step(obs, self.gains)
         return command, None, Diagnostics("iapf", command, forces=forces)

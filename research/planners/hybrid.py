@@ -26,7 +26,7 @@ MVVO -> IAPF ("escaped") once all of
 3, MVVO itself and IAPF's force (eq. 13/14 + 15) run on the backend
 ``VOConfig.backend`` names (``UnionTests``; research.apf_compiled for the
 force and its collision check on numba, one call). The ``iapf`` planner
-always uses the numpy field.
+picks its field's backend with its own ``planner.backend``.
 """
 
 from __future__ import annotations

@@ -12,7 +12,6 @@ diagnostics are drawn by the reference, and only when read.
 from __future__ import annotations
 
 import functools
-import importlib.util
 import math
 from dataclasses import dataclass
 from types import ModuleType
@@ -21,36 +20,19 @@ from typing import ClassVar
 import numpy as np
 
 from research import velocity_obstacle as vo
-from research.config import ConfigError, VOConfig, check_vo_backend
+from research.config import VOConfig, check_backend
+from research.planners.backend import use_numba
 from research.planners.base import Diagnostics, Observation, Picture, VODiagnostics
 
-NUMBA_HINT = (
-    "planner.vo.backend 'numba' needs numba, which is not installed: pip install numba "
-    "(or run with planner.vo.backend=numpy)"
-)
-
-
-@functools.cache
-def _load_compiled() -> ModuleType | None:
-    """research.vo_compiled, or None when numba is not installed. Imported
+def compiled_backend(cfg: VOConfig) -> ModuleType | None:
+    """The module that runs MV for ``cfg.backend``: research.vo_compiled, or
+    None for the numpy reference; "auto" is numba when installed. Imported
     here only, so runs that never reach an MV decision never import numba."""
-    if importlib.util.find_spec("numba") is None:
+    if not use_numba(cfg.backend, "planner.vo.backend"):
         return None
     from research import vo_compiled
 
     return vo_compiled
-
-
-def compiled_backend(cfg: VOConfig) -> ModuleType | None:
-    """The module that runs MV for ``cfg.backend``: research.vo_compiled, or
-    None for the numpy reference; "auto" is numba when installed."""
-    check_vo_backend(cfg)
-    if cfg.backend == "numpy":
-        return None
-    compiled = _load_compiled()
-    if compiled is None and cfg.backend == "numba":
-        raise ConfigError(NUMBA_HINT)
-    return compiled
 
 
 def observation_cones(obs: Observation, cfg: VOConfig) -> "vo.Cones":
@@ -129,7 +111,7 @@ class VOPlanner:
         if self.strategy == "mv":
             compiled_backend(self.cfg)
         else:
-            check_vo_backend(self.cfg)
+            check_backend(self.cfg.backend, "planner.vo.backend")
 
     @property
     def name(self) -> str:  # type: ignore[override]
