@@ -189,10 +189,11 @@ assert "numba" not in sys.modules and "research.vo_compiled" not in sys.modules,
     assert proc.returncode == 0, proc.stderr
 
 
-def test_the_sweep_warm_up_loads_everything_a_logged_mvvo_run_calls():
+def test_the_sweep_warm_up_loads_everything_a_logged_mvvo_or_iapf_run_calls():
     """research.run.warm_up (each sweep worker runs it as it starts) leaves
-    nothing for a logged IAPF-MVVO run to load or compile: no compiled
-    function gets a new signature in the run, and rerun is imported."""
+    nothing for a logged IAPF-MVVO or iapf run to load or compile: no
+    compiled function gets a new signature in the runs, and rerun is
+    imported."""
     pytest.importorskip("numba")
     script = """
 import sys, tempfile
@@ -209,6 +210,8 @@ from tests.conftest import compose_run
 _, cfg = compose_run(["scenario=two_static", "planner=iapf_mvvo"])
 m = r.run(cfg, Path(tempfile.mkdtemp()), "warm-up test")
 assert m["mode_switches"] >= 1, m  # the run reached MVVO mode
+_, cfg = compose_run(["scenario=two_static", "planner=iapf"])  # the iapf planner's compiled field
+r.run(cfg, Path(tempfile.mkdtemp()), "warm-up test")
 after = {k: len(d.signatures) for k, d in dispatchers.items()}
 new = {k: (before[k], after[k]) for k in before if after[k] != before[k]}
 assert not new, new
