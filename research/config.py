@@ -198,14 +198,14 @@ class VOConfig:
     accept_stop: bool = False
     n_headings: int = 72  # RAV samples logged and used by the max-TTC fallback
     n_speeds: int = 6
-    # Which implementation runs the MV decision and IAPF-MVVO's whole-union
-    # tests (time to collision of IAPF's command, goal direction in the
-    # union): "numpy" (research.velocity_obstacle, the reference), "numba"
-    # (research.vo_compiled, the same decisions compiled, ~30-50x faster per
-    # step; a ConfigError naming `pip install numba` when numba is missing),
-    # "auto" (numba when it is installed, else numpy). TG (vo_tg) always runs
-    # on numpy: only MV is compiled. The logged velocity-space picture is
-    # always the reference's.
+    # Which implementation runs the TG and MV decisions and IAPF-MVVO's
+    # whole-union tests (time to collision of IAPF's command, goal direction
+    # in the union) and its IAPF field: "numpy" (research.velocity_obstacle,
+    # the reference), "numba" (research.vo_compiled, the same decisions
+    # compiled: 30-100x faster per step at N <= 1000; a ConfigError naming
+    # `pip install numba` when numba is missing), "auto" (numba when it is
+    # installed, else numpy). The logged velocity-space picture is drawn by
+    # the same backend.
     backend: str = "auto"
 
 

@@ -1,4 +1,4 @@
-"""The MV decision (section 2.3.2, Eq. 1-4) compiled with numba.
+"""The MV and TG decisions (sections 2.3.2 and 2.3.1, Eq. 1-4) compiled with numba.
 
 ``research.velocity_obstacle`` is the reference: vectorised numpy, readable,
 and the implementation every exact-geometry test checks. A planner step there
@@ -9,8 +9,12 @@ call: the cones from the raw obstacle arrays (Eq. 1-2), RV (Eq. 4), the
 exact candidates (vertices of RV, the wedge and the cone boundaries, the arc
 extremes), the fastest candidate outside the union (Eq. 3) by the same
 membership kernel, the widening of an empty wedge, and the
-max-time-to-collision fallback. tests/test_vo_compiled.py checks that it
-returns the reference's choice (same fallback, same velocity to rounding) on
+max-time-to-collision fallback. TG (``_to_goal``) reuses it: the fastest
+admissible speed on the ray to the goal (``_fastest_on_ray``); failing
+that, the max-time-to-collision fallback with the fastest RAV velocity of
+the whole RV (MV's search of the wedge of half-angle pi) among its
+candidates, as the reference's ``to_goal``. tests/test_vo_compiled.py checks that both return
+the reference's choice (same fallback, same velocity to rounding) on
 seeded scenes, and that each chosen velocity passes the reference's exact
 membership test.
 
@@ -984,13 +988,13 @@ def _accepted(ok, x, y, accept_stop):
 
 
 @njit(cache=True)
-def _max_velocity(p, g, vc, max_speed, max_accel, dt, robot_radius, centers, radii, velocities, horizon, margin,
-                  half_angle, widen_step, accept_stop, n_headings, n_speeds):
-    """The whole MV decision; returns (vx, vy, fallback code, half-angle used)."""
+def _setup(p, g, vc, max_speed, max_accel, dt, robot_radius, centers, radii, velocities, horizon, margin):
+    """What MV and TG start from: RV, the goal direction (v_current's at the
+    goal, or +x), the cones that can meet RV's bounding disc (for membership,
+    with the horizon; and for collision times, without it), and whether one
+    cone holds the whole disc. Returns (rv, gx, gy, cd, cd_ttc, blocked)."""
     px, py, gx_, gy_, vcx, vcy = p[0], p[1], g[0], g[1], vc[0], vc[1]
     rv = _make_rv(vcx, vcy, max_speed, max_accel * dt)
-    alpha = min(half_angle, _PI)
-    # Goal direction, or v_current's at the goal, or +x.
     gx, gy = 1.0, 0.0
     for k in range(2):
         dx, dy = (gx_ - px, gy_ - py) if k == 0 else (vcx, vcy)
@@ -998,9 +1002,6 @@ def _max_velocity(p, g, vc, max_speed, max_accel, dt, robot_radius, centers, rad
         if n > 0.0 and math.isfinite(n):
             gx, gy = dx / n, dy / n
             break
-    if _rv_is_empty(rv):
-        sx, sy = _stop_velocity(rv)
-        return sx, sy, _STOP, _PI
     if rv[3] <= rv[0]:
         bcx, bcy, brad = rv[1], rv[2], rv[3]
     else:
@@ -1013,30 +1014,33 @@ def _max_velocity(p, g, vc, max_speed, max_accel, dt, robot_radius, centers, rad
     cd, cd_ttc = np.empty((16, 12)), np.empty((16, 12))
     m = mt = 0
     blocked = False
-    for i in range(centers.shape[0]):
-        if _misses_disc(px, py, robot_radius, centers[i, 0], centers[i, 1], radii[i], velocities[i, 0],
-                        velocities[i, 1], margin, bcx, bcy, brad):
-            continue  # neither kept nor able to hold the whole disc
-        _cone_row(row, px, py, robot_radius, centers[i, 0], centers[i, 1], radii[i], velocities[i, 0],
-                  velocities[i, 1], margin)
-        blocked = blocked or _disc_inside_cone(row, bcx, bcy, brad, 1e-9 * rv[5], horizon)
-        if not _cone_meets_disc(row, bcx, bcy, brad, horizon, False):
-            continue
-        cd_ttc = _room(cd_ttc, mt, 1)
-        cd_ttc[mt] = row
-        mt += 1
-        # The horizon can only drop cones (and does nothing when infinite).
-        if not finite or _cone_meets_disc(row, bcx, bcy, brad, horizon, True):
-            cd = _room(cd, m, 1)
-            cd[m] = row
-            m += 1
-    cd, cd_ttc = cd[:m], cd_ttc[:mt]
-    delta = _NUDGE * rv[5]
-    tol = 10.0 * delta
-    lens = _lens_candidates(rv, gx, gy, delta, tol)
-    if blocked:
-        vx, vy, code = _fallback(rv, lens, cd_ttc, gx, gy, n_headings, n_speeds)
-        return vx, vy, code, _PI
+    if not _rv_is_empty(rv):
+        for i in range(centers.shape[0]):
+            if _misses_disc(px, py, robot_radius, centers[i, 0], centers[i, 1], radii[i], velocities[i, 0],
+                            velocities[i, 1], margin, bcx, bcy, brad):
+                continue  # neither kept nor able to hold the whole disc
+            _cone_row(row, px, py, robot_radius, centers[i, 0], centers[i, 1], radii[i], velocities[i, 0],
+                      velocities[i, 1], margin)
+            blocked = blocked or _disc_inside_cone(row, bcx, bcy, brad, 1e-9 * rv[5], horizon)
+            if not _cone_meets_disc(row, bcx, bcy, brad, horizon, False):
+                continue
+            cd_ttc = _room(cd_ttc, mt, 1)
+            cd_ttc[mt] = row
+            mt += 1
+            # The horizon can only drop cones (and does nothing when infinite).
+            if not finite or _cone_meets_disc(row, bcx, bcy, brad, horizon, True):
+                cd = _room(cd, m, 1)
+                cd[m] = row
+                m += 1
+    return rv, gx, gy, cd[:m], cd_ttc[:mt], blocked
+
+
+@njit(cache=True)
+def _wedge_geometry(rv, gx, gy, cd, horizon, lens, delta, tol):
+    """What every wedge search of one decision shares: the cones' boundary
+    curves and their ranges in RV, the order the cones are tried in, the
+    free pieces of the cone edges, and the wedge-independent candidates.
+    Returns (lines, ranges, circles, cranges, order, pieces, count, fixed)."""
     lines, circles = _curves(cd, horizon)
     ranges = _line_ranges(lines, rv, tol)
     cranges = _circle_ranges(circles, rv, tol)
@@ -1044,6 +1048,27 @@ def _max_velocity(p, g, vc, max_speed, max_accel, dt, robot_radius, centers, rad
     # Deeper than the nudge, the slack of the RV test and rounding.
     pieces, count = _free_intervals(lines, ranges, cd, horizon, 1e-9 * rv[5] + 2.0 * delta + tol, order.copy())
     fixed = _fixed_candidates(cd, lines, circles, rv, gx, gy, delta, tol, lens, pieces, count)
+    return lines, ranges, circles, cranges, order, pieces, count, fixed
+
+
+@njit(cache=True)
+def _max_velocity(p, g, vc, max_speed, max_accel, dt, robot_radius, centers, radii, velocities, horizon, margin,
+                  half_angle, widen_step, accept_stop, n_headings, n_speeds):
+    """The whole MV decision; returns (vx, vy, fallback code, half-angle used)."""
+    rv, gx, gy, cd, cd_ttc, blocked = _setup(p, g, vc, max_speed, max_accel, dt, robot_radius, centers, radii,
+                                             velocities, horizon, margin)
+    alpha = min(half_angle, _PI)
+    if _rv_is_empty(rv):
+        sx, sy = _stop_velocity(rv)
+        return sx, sy, _STOP, _PI
+    delta = _NUDGE * rv[5]
+    tol = 10.0 * delta
+    lens = _lens_candidates(rv, gx, gy, delta, tol)
+    if blocked:
+        vx, vy, code = _fallback(rv, lens, cd_ttc, gx, gy, n_headings, n_speeds)
+        return vx, vy, code, _PI
+    lines, ranges, circles, cranges, order, pieces, count, fixed = _wedge_geometry(rv, gx, gy, cd, horizon, lens,
+                                                                                  delta, tol)
     memo_floor, memo = math.nan, np.empty((0, 8))
     ok, bx, by, memo_floor, memo = _fastest_in_wedge(
         alpha, -1.0, gx, gy, rv, delta, tol, fixed, lines, ranges, circles, cranges, cd, order, horizon,
@@ -1073,6 +1098,153 @@ def _max_velocity(p, g, vc, max_speed, max_accel, dt, robot_radius, centers, rad
             empty = widened
         widened += widen_step
     return wx, wy, _WIDENED, _PI
+
+
+# --------------------------------------------------------------------------
+# Section 2.3.1 TG
+# --------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def _fastest_on_ray(gx, gy, rv, cd, horizon):
+    """The reference's ``_fastest_on_ray``: the largest admissible speed s
+    with s * (gx, gy) in RV and outside every VO_i of ``cd``. Returns
+    (found, s).
+
+    Each cone removes the open s-intervals between consecutive crossings of
+    the line with its two edges and its truncation circle in which a
+    midpoint is inside it (``_excluded_speeds``); the admissible maximum is
+    the top of RV's interval or the lower end of the merged interval covering
+    it. The top four analytic answers are checked with nudged copies by the
+    membership test, so the answer is never in the union."""
+    vmax, vcx, vcy, reach, tol, scale = rv[0], rv[1], rv[2], rv[3], rv[4], rv[5]
+    along = gx * vcx + gy * vcy
+    cr = gx * vcy - gy * vcx
+    disc = reach * reach - cr * cr
+    if disc < -(tol * tol):
+        return False, 0.0
+    root = math.sqrt(max(disc, 0.0))
+    s_lo, s_hi = max(0.0, along - root), min(vmax, along + root)
+    if s_lo > s_hi + tol:
+        return False, 0.0
+    s_hi = max(s_hi, s_lo)
+    m = cd.shape[0]
+    finite = math.isfinite(horizon)
+    h = horizon if finite else 1.0
+    lo, hi = np.empty(5 * m), np.empty(5 * m)
+    n = 0
+    bp = np.empty(4)
+    for i in range(m):
+        ux, uy, ax, ay, half, d, rad = cd[i, 0], cd[i, 1], cd[i, 2], cd[i, 3], cd[i, 4], cd[i, 5], cd[i, 6]
+        for e in range(2):  # the edge lines: apex + t * direction
+            dx, dy = _rotate(ax, ay, half if e == 0 else -half)
+            den = gx * dy - gy * dx
+            bp[e] = (ux * dy - uy * dx) / den if abs(den) > _PARALLEL else math.inf
+        bp[2] = bp[3] = math.inf
+        if finite and not (d <= rad):  # truncated: the circle of velocities arriving at the horizon
+            ccx, ccy, cr_ = ux + cd[i, 7] / h, uy + cd[i, 8] / h, rad / h
+            beta = ccx * gx + ccy * gy
+            cross = gx * ccy - gy * ccx
+            cdisc = cr_ * cr_ - cross * cross
+            if cdisc >= 0.0:
+                croot = math.sqrt(max(cdisc, 0.0))
+                bp[2], bp[3] = beta - croot, beta + croot
+        bp.sort()
+        for j in range(5):
+            a = -math.inf if j == 0 else bp[j - 1]
+            b = math.inf if j == 4 else bp[j]
+            if not (a < b and a < math.inf):
+                continue
+            if math.isfinite(a) and math.isfinite(b):
+                mid = 0.5 * (a + b)
+            elif math.isfinite(b):
+                mid = b - (1.0 + abs(b))
+            elif math.isfinite(a):
+                mid = a + (1.0 + abs(a))
+            else:
+                mid = 0.0
+            if _hit(mid * gx - ux, mid * gy - uy, cd[i, 9], cd[i, 10], rad, cd[i, 11], horizon):
+                lo[n], hi[n] = a, b
+                n += 1
+    # The merged intervals that meet RV's interval of s.
+    keep = np.empty(n, dtype=np.int64)
+    k = 0
+    for i in range(n):
+        if hi[i] > s_lo and lo[i] < s_hi:
+            keep[k] = i
+            k += 1
+    keep = keep[:k]
+    keep = keep[np.argsort(lo[keep], kind="mergesort")]
+    comp_lo, comp_hi = np.empty(k), np.empty(k)
+    nc = 0
+    top = -math.inf
+    for i in keep:
+        if nc == 0 or lo[i] > top:  # touching intervals merge: the point between them is dropped
+            comp_lo[nc], comp_hi[nc] = lo[i], hi[i]
+            nc += 1
+        else:
+            comp_hi[nc - 1] = max(comp_hi[nc - 1], hi[i])
+        top = max(top, hi[i])
+    analytic = np.empty(2 + 2 * nc)
+    na = 0
+    for j in range(2 + 2 * nc):
+        a = s_hi if j == 0 else s_lo if j == 1 else comp_lo[j - 2] if j < 2 + nc else comp_hi[j - 2 - nc]
+        if not (s_lo <= a <= s_hi):
+            continue
+        covered = False
+        for c in range(nc):
+            if comp_lo[c] < a < comp_hi[c]:
+                covered = True
+                break
+        if not covered:
+            analytic[na] = a
+            na += 1
+    if na == 0:
+        return False, 0.0
+    analytic = np.unique(analytic[:na])[::-1][:4]
+    delta = _NUDGE * scale
+    order = np.argsort(-cd[:, 4])
+    found, best = False, -math.inf
+    for a in analytic:
+        for f in (0.0, -1.0, 1.0, -8.0, 8.0):
+            sv = min(max(a + f * delta, s_lo), s_hi)
+            if sv > best and _in_rv(sv * gx, sv * gy, rv, 0.0) and _is_free(sv * gx, sv * gy, cd, order, horizon):
+                found, best = True, sv
+    return found, best
+
+
+@njit(cache=True)
+def _to_goal(p, g, vc, max_speed, max_accel, dt, robot_radius, centers, radii, velocities, horizon, margin,
+             n_headings, n_speeds):
+    """The whole TG decision; returns (vx, vy, fallback code, half-angle
+    used): the fastest admissible velocity on the ray to the goal, else the
+    max-time-to-collision velocity among RV samples, the lens candidates and
+    the fastest RAV velocity of the whole RV (the reference's ``to_goal``),
+    else stop."""
+    rv, gx, gy, cd, cd_ttc, blocked = _setup(p, g, vc, max_speed, max_accel, dt, robot_radius, centers, radii,
+                                             velocities, horizon, margin)
+    if _rv_is_empty(rv):
+        sx, sy = _stop_velocity(rv)
+        return sx, sy, _STOP, _PI
+    found, sv = _fastest_on_ray(gx, gy, rv, cd, horizon)
+    if found:
+        return sv * gx, sv * gy, _NONE, 0.0
+    delta = _NUDGE * rv[5]
+    tol = 10.0 * delta
+    lens = _lens_candidates(rv, gx, gy, delta, tol)
+    if not blocked:
+        lines, ranges, circles, cranges, order, pieces, count, fixed = _wedge_geometry(rv, gx, gy, cd, horizon,
+                                                                                      lens, delta, tol)
+        ok, bx, by, _, _ = _fastest_in_wedge(
+            _PI, -1.0, gx, gy, rv, delta, tol, fixed, lines, ranges, circles, cranges, cd, order, horizon,
+            pieces, count, math.nan, np.empty((0, 8)))
+        if ok:  # one more candidate of the fallback, after the samples and the lens ones
+            more = np.empty((lens.shape[0] + 1, 2))
+            more[: lens.shape[0]] = lens
+            more[lens.shape[0], 0], more[lens.shape[0], 1] = bx, by
+            lens = more
+    vx, vy, code = _fallback(rv, lens, cd_ttc, gx, gy, n_headings, n_speeds)
+    return vx, vy, code, _PI
 
 
 # --------------------------------------------------------------------------
@@ -1189,6 +1361,24 @@ def max_velocity(
     return np.array([vx, vy]), FALLBACKS[code], used
 
 
+def to_goal(
+    position, goal, v_current, max_speed: float, max_accel: float, dt: float, robot_radius: float,
+    centers, radii, velocities, *, horizon: float, margin: float, n_headings: int, n_speeds: int,
+) -> tuple[np.ndarray, str, float]:
+    """TG (section 2.3.1) from the raw obstacle arrays: what
+    ``research.velocity_obstacle.to_goal`` returns for the same cones, as
+    ``max_velocity`` does for MV."""
+    if not (horizon > 0.0 and n_headings >= 1 and n_speeds >= 1):
+        raise ValueError(f"need horizon > 0, n_headings and n_speeds >= 1; got {horizon!r}, {n_headings!r}, "
+                         f"{n_speeds!r}")
+    c, r, u = _obstacles(centers, radii, velocities)
+    vx, vy, code, used = _to_goal(
+        _vec(position), _vec(goal), _vec(v_current), float(max_speed), float(max_accel), float(dt),
+        float(robot_radius), c, r, u, float(horizon), float(margin), int(n_headings), int(n_speeds),
+    )
+    return np.array([vx, vy]), FALLBACKS[code], used
+
+
 def time_to_collision(v, position, robot_radius: float, centers, radii, velocities, margin: float) -> float:
     """Earliest time [s] holding velocity ``v`` (2,) enters an inflated disc;
     inf if never (the reference's ``time_to_collision`` of one velocity)."""
@@ -1260,6 +1450,8 @@ def warm_up(obs=None) -> None:
     max_velocity(obs.position, obs.goal, obs.velocity, obs.max_speed, obs.max_accel, obs.dt, obs.radius,
                  *disc[2:], horizon=c.horizon, margin=c.margin, half_angle=c.half_angle, widen_step=c.widen_step,
                  accept_stop=c.accept_stop, n_headings=c.n_headings, n_speeds=c.n_speeds)
+    to_goal(obs.position, obs.goal, obs.velocity, obs.max_speed, obs.max_accel, obs.dt, obs.radius, *disc[2:],
+            horizon=c.horizon, margin=c.margin, n_headings=c.n_headings, n_speeds=c.n_speeds)
     time_to_collision(obs.velocity, *disc, c.margin)
     in_union(obs.velocity, *disc, c.margin, c.horizon)
     picture(obs.position, obs.velocity, obs.max_speed, obs.max_accel, obs.dt, obs.radius, *disc[2:],

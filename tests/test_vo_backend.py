@@ -36,7 +36,7 @@ def episode(scenario, planner, backend):
     return ep, decisions
 
 
-@pytest.mark.parametrize("planner", ["vo_mv", "iapf_mvvo"])
+@pytest.mark.parametrize("planner", ["vo_mv", "vo_tg", "iapf_mvvo"])
 @pytest.mark.parametrize("scenario", ["two_static", "static_and_moving"])
 def test_numba_backend_drives_the_episode_of_the_numpy_reference(scenario, planner):
     pytest.importorskip("numba")
@@ -170,8 +170,8 @@ def test_without_numba_auto_falls_back_to_numpy_and_numba_says_how_to_install_it
 
 
 def test_planners_without_compiled_code_never_import_numba():
-    """apf and vo_tg runs (with backend auto), and iapf runs on the numpy
-    backend, leave numba unimported."""
+    """apf runs, and iapf and vo_tg runs on the numpy backend, leave numba
+    unimported."""
     script = """
 import sys
 import numpy as np
@@ -180,7 +180,7 @@ from research.scenario import build_scenario
 from research.simulate import simulate
 from tests.conftest import compose_run
 for planner in ("apf", "iapf", "vo_tg"):
-    extra = ["planner.backend=numpy"] if planner == "iapf" else []
+    extra = {"iapf": ["planner.backend=numpy"], "vo_tg": ["planner.vo.backend=numpy"]}.get(planner, [])
     _, cfg = compose_run(["scenario=two_static", f"planner={planner}", "scenario.max_time=2.0", *extra])
     simulate(build_scenario(cfg.scenario), build_planner(cfg.planner, cfg.gains), cfg.sim, np.random.default_rng(0))
 assert "numba" not in sys.modules and "research.vo_compiled" not in sys.modules, "numba was imported"

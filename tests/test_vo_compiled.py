@@ -261,27 +261,32 @@ def cones_of(case: Case) -> vo.Cones:
     )
 
 
-def reference_choice(case: Case) -> tuple[np.ndarray, str, float]:
-    c = vo.max_velocity(
-        case.position, case.goal, case.v_current, case.max_speed, case.max_accel, case.dt, cones_of(case),
-        half_angle=case.half_angle, widen_step=case.widen_step, accept_stop=case.accept_stop,
-        n_headings=case.n_headings, n_speeds=case.n_speeds,
-    )
-    return c.velocity, c.fallback, c.half_angle_used
+def reference_choice(case: Case, strategy: str = "mv") -> tuple[np.ndarray, str, float]:
+    args = (case.position, case.goal, case.v_current, case.max_speed, case.max_accel, case.dt, cones_of(case))
+    if strategy == "tg":
+        c = vo.to_goal(*args, n_headings=case.n_headings, n_speeds=case.n_speeds)
+    else:
+        c = vo.max_velocity(
+            *args, half_angle=case.half_angle, widen_step=case.widen_step, accept_stop=case.accept_stop,
+            n_headings=case.n_headings, n_speeds=case.n_speeds,
+        )
+    return c.velocity, c.fallback, float(c.half_angle_used)
 
 
-def compiled_choice(case: Case) -> tuple[np.ndarray, str, float]:
+def compiled_choice(case: Case, strategy: str = "mv") -> tuple[np.ndarray, str, float]:
+    args = (case.position, case.goal, case.v_current, case.max_speed, case.max_accel, case.dt, case.robot_radius,
+            case.centers, case.radii, case.velocities)
+    common = dict(horizon=case.horizon, margin=case.margin, n_headings=case.n_headings, n_speeds=case.n_speeds)
+    if strategy == "tg":
+        return vo_compiled.to_goal(*args, **common)
     return vo_compiled.max_velocity(
-        case.position, case.goal, case.v_current, case.max_speed, case.max_accel, case.dt, case.robot_radius,
-        case.centers, case.radii, case.velocities, horizon=case.horizon, margin=case.margin,
-        half_angle=case.half_angle, widen_step=case.widen_step, accept_stop=case.accept_stop,
-        n_headings=case.n_headings, n_speeds=case.n_speeds,
+        *args, half_angle=case.half_angle, widen_step=case.widen_step, accept_stop=case.accept_stop, **common
     )
 
 
-def disagreement(case: Case) -> str | None:
+def disagreement(case: Case, strategy: str = "mv") -> str | None:
     """None if both implementations make the same choice, else a report."""
-    ref, got = reference_choice(case), compiled_choice(case)
+    ref, got = reference_choice(case, strategy), compiled_choice(case, strategy)
     same = (
         ref[1] == got[1]
         and ref[2] == got[2]
@@ -290,7 +295,7 @@ def disagreement(case: Case) -> str | None:
     if same:
         return None
     return (
-        f"{case.describe()}\n  reference: velocity={ref[0].tolist()}, fallback={ref[1]!r}, half_angle_used={ref[2]!r}"
+        f"{case.describe()} ({strategy})\n  reference: velocity={ref[0].tolist()}, fallback={ref[1]!r}, half_angle_used={ref[2]!r}"
         f"\n  compiled:  velocity={got[0].tolist()}, fallback={got[1]!r}, half_angle_used={got[2]!r}"
         f"\n  |dv| = {float(np.hypot(*(got[0] - ref[0]))):.3e} m/s"
     )
@@ -402,6 +407,58 @@ def test_hand_built_crowd_leaves_no_rav_and_open_scene_is_free():
     assert fallback == "none" and used == math.pi / 3
     np.testing.assert_allclose(velocity, [0.05, 0.0], rtol=0.0, atol=VELOCITY_ATOL)  # |dv| = max_accel dt
     assert disagreement(empty) is None
+
+
+# --------------------------------------------------------------------------
+# 3b: the TG decision (half_angle, widen_step and accept_stop are MV's only)
+# --------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("case", PERF_CASES, ids=lambda c: c.name)
+def test_perf_scene_tg_choice_equals_reference(case):
+    report = disagreement(case, "tg")
+    assert report is None, report
+
+
+def test_random_and_tie_scene_tg_choices_equal_reference():
+    cases = RANDOM_CASES + TIE_CASES
+    reports = [r for r in (disagreement(c, "tg") for c in cases) if r is not None]
+    assert not reports, f"{len(reports)} of {len(cases)} cases disagree:\n" + "\n".join(reports)
+
+
+def test_tg_choices_on_the_goal_ray_are_safe_and_reachable():
+    """A TG answer without a fallback is on the ray to the goal (its
+    half-angle is 0), in RV and outside the union; the fallbacks are all
+    reached, the ray's answer often."""
+    reports, seen = [], []
+    for case in PERF_CASES + RANDOM_CASES:
+        velocity, fallback, used = compiled_choice(case, "tg")
+        seen.append(fallback)
+        assert used == (0.0 if fallback == "none" else math.pi)
+        bad = safety_violations(case, velocity, fallback, used)
+        if bad:
+            reports.append(f"{case.describe()}\n  compiled TG {velocity.tolist()} ({fallback}): {bad}")
+    assert not reports, "\n".join(reports)
+    assert set(seen) == {"none", "max_ttc", "stop"} and seen.count("none") > 50
+
+
+def test_tg_takes_the_full_step_to_the_goal_in_the_open_and_max_ttc_in_a_crowd():
+    dirs = units_at(np.linspace(0.0, 2 * np.pi, 8, endpoint=False))
+    crowd = Case(
+        "crowd", np.zeros(2), np.array([4.0, 0.0]), np.zeros(2), 0.5, 1.0, 0.05, 0.2,
+        1.0 * dirs, np.full(8, 0.35), -0.5 * dirs, math.inf, 0.02, math.pi / 3, math.pi / 12, False, 72, 6,
+    )
+    assert compiled_choice(crowd, "tg")[1] == "max_ttc" and disagreement(crowd, "tg") is None
+    ahead = Case(  # a disc on the goal line: the ray is blocked beyond a speed, TG slows down on it
+        "ahead", np.zeros(2), np.array([4.0, 0.0]), np.array([0.2, 0.0]), 0.5, 1.0, 0.05, 0.2,
+        np.array([[1.0, 0.0]]), np.array([0.3]), np.zeros((1, 2)), 2.0, 0.02, math.pi / 3, math.pi / 12, False, 72, 6,
+    )
+    velocity, fallback, used = compiled_choice(ahead, "tg")
+    # RV cuts the ray at s in [0.15, 0.25] m/s; with a 2 s horizon the disc's VO
+    # on it starts at s = (1 - 0.3 - 0.2 - 0.02) / 2 = 0.24 m/s, its open boundary
+    assert fallback == "none" and used == 0.0 and velocity[1] == 0.0
+    np.testing.assert_allclose(velocity[0], (1.0 - 0.3 - 0.2 - 0.02) / 2.0, rtol=0.0, atol=1e-9)
+    assert disagreement(ahead, "tg") is None
 
 
 # --------------------------------------------------------------------------

@@ -3,10 +3,10 @@
 Reference: P. Fiorini and Z. Shiller, "Motion planning in dynamic environments
 using velocity obstacles", IJRR 1998; the paper, section 2. The geometry
 (eq. 1-4) lives in ``research.velocity_obstacle``; this module turns it into
-planners and into the velocity-space diagnostics of the log. MV runs on the
-backend ``VOConfig.backend`` names: that reference, or the same decision
-compiled (``research.vo_compiled``, imported only when asked for); the
-diagnostics are drawn by the reference, and only when read.
+planners and into the velocity-space diagnostics of the log. TG and MV run
+on the backend ``VOConfig.backend`` names: that reference, or the same
+decisions compiled (``research.vo_compiled``, imported only when asked for);
+the diagnostics are drawn by the same backend, and only when read.
 """
 
 from __future__ import annotations
@@ -20,14 +20,14 @@ from typing import ClassVar
 import numpy as np
 
 from research import velocity_obstacle as vo
-from research.config import VOConfig, check_backend
+from research.config import VOConfig
 from research.planners.backend import use_numba
 from research.planners.base import Diagnostics, Observation, Picture, VODiagnostics
 
 def compiled_backend(cfg: VOConfig) -> ModuleType | None:
-    """The module that runs MV for ``cfg.backend``: research.vo_compiled, or
+    """The module that runs TG and MV for ``cfg.backend``: research.vo_compiled, or
     None for the numpy reference; "auto" is numba when installed. Imported
-    here only, so runs that never reach an MV decision never import numba."""
+    here only, so runs of planners without compiled code never import numba."""
     if not use_numba(cfg.backend, "planner.vo.backend"):
         return None
     from research import vo_compiled
@@ -70,27 +70,30 @@ def choose_velocity(
     """One VO decision with the given strategy ("tg" or "mv") and its picture
     (drawn when read). ``cones``: this observation's cones, if the caller has
     built them already."""
-    compiled = compiled_backend(cfg) if strategy == "mv" else None
+    if strategy not in ("tg", "mv"):
+        raise ValueError(f"VO strategy must be 'tg' or 'mv', got {strategy!r}")
+    compiled = compiled_backend(cfg)
     if compiled is not None:
-        velocity, fallback, half_angle = compiled.max_velocity(
-            obs.position, obs.goal, obs.velocity, obs.max_speed, obs.max_accel, obs.dt, obs.radius,
-            obs.obstacle_centers, obs.obstacle_radii, obs.obstacle_velocities,
-            horizon=cfg.horizon, margin=cfg.margin, half_angle=cfg.half_angle, widen_step=cfg.widen_step,
-            accept_stop=cfg.accept_stop, n_headings=cfg.n_headings, n_speeds=cfg.n_speeds,
-        )
+        arrays = (obs.position, obs.goal, obs.velocity, obs.max_speed, obs.max_accel, obs.dt, obs.radius,
+                  obs.obstacle_centers, obs.obstacle_radii, obs.obstacle_velocities)
+        common = dict(horizon=cfg.horizon, margin=cfg.margin, n_headings=cfg.n_headings, n_speeds=cfg.n_speeds)
+        if strategy == "tg":
+            velocity, fallback, half_angle = compiled.to_goal(*arrays, **common)
+        else:
+            velocity, fallback, half_angle = compiled.max_velocity(
+                *arrays, half_angle=cfg.half_angle, widen_step=cfg.widen_step, accept_stop=cfg.accept_stop, **common
+            )
     else:
         if cones is None:
             cones = observation_cones(obs, cfg)
         args = (obs.position, obs.goal, obs.velocity, obs.max_speed, obs.max_accel, obs.dt, cones)
         if strategy == "tg":
             choice = vo.to_goal(*args, n_headings=cfg.n_headings, n_speeds=cfg.n_speeds)
-        elif strategy == "mv":
+        else:
             choice = vo.max_velocity(
                 *args, half_angle=cfg.half_angle, widen_step=cfg.widen_step, accept_stop=cfg.accept_stop,
                 n_headings=cfg.n_headings, n_speeds=cfg.n_speeds,
             )
-        else:
-            raise ValueError(f"VO strategy must be 'tg' or 'mv', got {strategy!r}")
         velocity, fallback, half_angle = choice.velocity, choice.fallback, float(choice.half_angle_used)
     tx, ty = (obs.goal - obs.position).tolist()
     goal_angle = math.atan2(ty, tx) if (tx != 0.0 or ty != 0.0) else 0.0
@@ -107,11 +110,8 @@ class VOPlanner:
     can_escape: ClassVar[bool] = False
 
     def __post_init__(self) -> None:
-        # A wrong backend, or numba missing for MV, stops before the episode.
-        if self.strategy == "mv":
-            compiled_backend(self.cfg)
-        else:
-            check_backend(self.cfg.backend, "planner.vo.backend")
+        # A wrong backend, or numba missing, stops before the episode.
+        compiled_backend(self.cfg)
 
     @property
     def name(self) -> str:  # type: ignore[override]
