@@ -99,12 +99,17 @@ def test_a_failing_warm_up_is_reported_and_the_jobs_still_run(app):
     assert sorted(outputs()) == [0, 1, 2, 3]
 
 
-def test_one_worker_runs_the_jobs_in_the_launching_process(app):
-    run, outputs, _ = app
-    r = run("hydra.launcher.n_jobs=1", "x=range(0,3)")
+def test_one_worker_runs_the_jobs_in_the_launching_process_warmed_up_once(app):
+    run, outputs, tmp = app
+    (tmp / "warm.py").write_text(WARM)
+    r = run("hydra.launcher.n_jobs=1", "hydra.launcher.warm_up=warm.mark", "x=range(0,3)")
     assert r.returncode == 0, r.stderr[-3000:]
     assert "Launching 3 jobs in this process" in r.stdout + r.stderr
-    assert len({d["pid"] for d in outputs().values()}) == 1
+    pids = {d["pid"] for d in outputs().values()}
+    assert len(pids) == 1
+    # warmed up as a worker is, before the first job, and frozen out of the collector's scans
+    assert [int(p.name.split("_")[1]) for p in (tmp / "out").glob("warm_*")] == list(pids)
+    assert all(d["frozen"] > 1000 for d in outputs().values())
 
 
 def test_one_worker_runs_a_sweep_longer_than_jobs_per_worker_on_replaced_worker_processes(app):

@@ -70,23 +70,33 @@ def set_state(state: Any) -> None:
 
 
 def _init_worker(state: Any, warm_up: Optional[str] = None) -> None:
-    """A worker's start: Hydra's state (``set_state``); then ``warm_up`` (a
-    dotted path to a function of no arguments), if any. A warm-up that fails
-    is logged and the worker goes on: it only moves work a job would do
-    anyway to the worker's start. An idle worker ignores Ctrl-C (the
+    """A worker's start: Hydra's state (``set_state``); then
+    ``warm_up_and_freeze``. An idle worker ignores Ctrl-C (the
     launching process handles it); a job takes it (``execute_job``), so its
     episode cleans up as in a plain run."""
     global _IN_WORKER
     _IN_WORKER = True
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     set_state(state)
+    warm_up_and_freeze(warm_up)
+
+
+def warm_up_and_freeze(warm_up: Optional[str]) -> None:
+    """``warm_up`` (a dotted path to a function of no arguments), if any,
+    then ``freeze_imports``: what a process does before its first job, a
+    pool worker or the launching process running the jobs itself. A warm-up
+    that fails is logged and the process goes on: it only moves work a job
+    would do anyway to before the first job. Once per process (a sweeper
+    may launch several batches into the launching process)."""
+    if _FROZEN:
+        return
     if warm_up:
         try:
             from hydra.utils import get_method
 
             get_method(warm_up)()
         except Exception as err:  # noqa: BLE001  reported, never fatal
-            log.warning(f"hydra.launcher.warm_up={warm_up} failed in worker {os.getpid()}: {type(err).__name__}: {err}")
+            log.warning(f"hydra.launcher.warm_up={warm_up} failed in process {os.getpid()}: {type(err).__name__}: {err}")
     freeze_imports()
 
 

@@ -110,7 +110,7 @@ class ProcessPoolLauncher(Launcher):
     def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> Sequence[JobReturn]:
         from hydra.core.utils import configure_log, filter_overrides, setup_globals
 
-        from ._core import execute_job, freeze_imports, log, run_jobs, set_state, shared_merge
+        from ._core import execute_job, log, run_jobs, set_state, shared_merge, warm_up_and_freeze
 
         assert self.config is not None and self.task_function is not None and self.hydra_context is not None
         setup_globals()
@@ -127,7 +127,10 @@ class ProcessPoolLauncher(Launcher):
 
         if self.in_process:
             set_state((self.hydra_context, self.config, self.task_function))
-            freeze_imports()
+            # as a worker starts: the warm-up's imports frozen out of the
+            # collector's scans (loaded by the first job instead, they were
+            # scanned in every job: 0.14-0.17 s a job against 0.12-0.13)
+            warm_up_and_freeze(self.warm_up)
             return [execute_job(initial_job_idx + i, o) for i, o in enumerate(job_overrides)]
         results: list[JobReturn] = []
         done = 0
