@@ -545,18 +545,32 @@ def in_process_jobs(seeds: int, tmp: Path) -> dict:
     """Per job of the sweep's jobs run in this process, mean wall and CPU
     time [s] of composing the job's config as a sweep does
     (research.sweep_compose, its merge kept) and of research.run.run
-    (scenario drawn, episode, log, metrics), with the log and without it."""
+    (scenario drawn, episode, log, metrics), with the log and without it.
+    Measured as in a warmed-up sweep worker: after one untimed job per
+    planner (the merge of its config groups, the first loading) and with
+    what this process holds frozen out of the collector's scans."""
+    import gc
+
     from hydra.core.global_hydra import GlobalHydra
+
+    loader = GlobalHydra.instance().config_loader()
+    times: dict[str, list] = {}
+    gc.freeze()
+    try:
+        _in_process_jobs(seeds, tmp, loader, times)
+    finally:
+        gc.unfreeze()
+    return {k: float(np.mean(v)) for k, v in times.items()}
+
+
+def _in_process_jobs(seeds: int, tmp: Path, loader, times: dict) -> None:
     from omegaconf import open_dict, read_write
 
     from research import sweep_compose
     from research.run import run
 
-    loader = GlobalHydra.instance().config_loader()
-
-    times: dict[str, list] = {}
     for planner in ("iapf", "iapf_mvvo"):
-        for seed in range(seeds):
+        for timed, seed in ((False, 0), *((True, s) for s in range(seeds))):  # first: the untimed job
             for logged in (True, False):
                 w0, c0 = time.perf_counter(), time.process_time()
                 cfg = sweep_compose.compose(loader, "config", ["family=random_clutter", f"planner={planner}",
@@ -565,13 +579,14 @@ def in_process_jobs(seeds: int, tmp: Path) -> dict:
                     del cfg["hydra"]  # what a job's task function gets (hydra.core.utils.run_job)
                 cfg = to_run_config(cfg)
                 w1, c1 = time.perf_counter(), time.process_time()
-                run(cfg, tmp / f"{planner}_{seed}_{logged}", f"bench sweep {planner} {seed}")
+                run(cfg, tmp / f"{planner}_{seed}_{logged}_{timed}", f"bench sweep {planner} {seed}")
                 w2, c2 = time.perf_counter(), time.process_time()
+                if not timed:
+                    continue
                 name = "logged" if logged else "unlogged"
                 for key, value in ((f"compose_{name}_s", w1 - w0), (f"compose_{name}_cpu_s", c1 - c0),
                                    (f"run_{name}_s", w2 - w1), (f"run_{name}_cpu_s", c2 - c1)):
                     times.setdefault(key, []).append(value)
-    return {k: float(np.mean(v)) for k, v in times.items()}
 
 
 def sweep_throughput(seeds: int, tmp: Path, diagnose: bool, repeats: int = 3, compare: bool = True,
