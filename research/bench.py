@@ -611,8 +611,8 @@ def sweep_throughput(seeds: int, tmp: Path, diagnose: bool, repeats: int = 3, co
     result = {"jobs": jobs, "command": " ".join(sweep_command(2, seeds, Path("DIR"))[1:]), "repeats": repeats,
               "runs": runs, "best_s": {str(w): best[w]["seconds"] for w in (1, 2)},
               "speedup": best[1]["seconds"] / best[2]["seconds"], "speedup_median": median[1] / median[2],
-              # the jobs' span: from the first job's start to the last one's end (no start-up, no exit;
-              # one worker loads rerun and numba in its first jobs, two workers before their first)
+              # the jobs' span: from the first job's start to the last one's end (no start-up, no
+              # warm-up: one worker or two warm up before their first job; no exit)
               "speedup_of_the_jobs": min(r["span_s"] for r in runs if r["workers"] == 1)
               / min(r["span_s"] for r in runs if r["workers"] == 2),
               "joblib": None, "overhead": None}
@@ -896,8 +896,7 @@ def render(result: dict) -> str:
     lines += ["", f"speed-up 2 vs 1 workers: {s['speedup']:.2f} (fastest of {s['repeats']} runs each: "
               f"{s['best_s']['1']:.2f} s and {s['best_s']['2']:.2f} s); {s['speedup_median']:.2f} from the medians; "
               f"{s['speedup_of_the_jobs']:.2f} for the jobs' span (from the first job's start to the last one's end: "
-              "without the sweep's start-up and exit, but with one worker its first jobs load rerun and numba, which "
-              "two workers load before)", ""]
+              "without the sweep's start-up, its check of the configs, the workers' warm-up and the exit)", ""]
     if s.get("joblib"):
         j = s["joblib"]
         lines += ["The same sweep through Hydra's joblib launcher, for comparison:", "", f"`python {j['command']}`",
