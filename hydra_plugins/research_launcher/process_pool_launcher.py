@@ -33,8 +33,9 @@ After ``jobs_per_worker`` jobs per worker, the pool is replaced by fresh
 workers (the jobs in flight finish first): memory a worker keeps from job to
 job is bounded, whatever keeps it (rerun 0.41 keeps two threads and about
 1.3 MB per log written). With one worker (``n_jobs`` 1, or a 1-core
-machine) the jobs run in the launching process when the sweep has at most
-``jobs_per_worker`` of them, otherwise on one worker process, replaced as
+machine) the jobs run in the launching process, warmed up as a worker is,
+when the sweep has at most ``jobs_per_worker`` of them, otherwise on one
+worker process, replaced as
 the others (as when the sweep's size cannot be told from its config).
 """
 
