@@ -30,6 +30,11 @@ def compiled_backend(cfg: VOConfig) -> ModuleType | None:
     here only, so runs of planners without compiled code never import numba."""
     if not use_numba(cfg.backend, "planner.vo.backend"):
         return None
+    return _vo_compiled()
+
+
+@functools.cache
+def _vo_compiled() -> ModuleType:
     from research import vo_compiled
 
     return vo_compiled
@@ -76,12 +81,15 @@ def choose_velocity(
     if compiled is not None:
         arrays = (obs.position, obs.goal, obs.velocity, obs.max_speed, obs.max_accel, obs.dt, obs.radius,
                   obs.obstacle_centers, obs.obstacle_radii, obs.obstacle_velocities)
-        common = dict(horizon=cfg.horizon, margin=cfg.margin, n_headings=cfg.n_headings, n_speeds=cfg.n_speeds)
         if strategy == "tg":
-            velocity, fallback, half_angle = compiled.to_goal(*arrays, **common)
+            velocity, fallback, half_angle = compiled.to_goal(
+                *arrays, horizon=cfg.horizon, margin=cfg.margin, n_headings=cfg.n_headings, n_speeds=cfg.n_speeds
+            )
         else:
             velocity, fallback, half_angle = compiled.max_velocity(
-                *arrays, half_angle=cfg.half_angle, widen_step=cfg.widen_step, accept_stop=cfg.accept_stop, **common
+                *arrays, horizon=cfg.horizon, margin=cfg.margin, half_angle=cfg.half_angle,
+                widen_step=cfg.widen_step, accept_stop=cfg.accept_stop, n_headings=cfg.n_headings,
+                n_speeds=cfg.n_speeds,
             )
     else:
         if cones is None:
