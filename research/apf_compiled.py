@@ -6,8 +6,8 @@ backend (``planner.vo.backend``, ``planner.backend``).
 ``planner.backend=numpy`` runs). IAPF-MVVO needs IAPF's command at every
 step, in MVVO mode too (its switching rules test it), and there the numpy
 field is a third of the step at N = 100 (about 12 us of small-array calls);
-compiled it is one call of about 2 us, and the ``iapf`` step 6-7 us instead
-of 13-20. Same formulas, same order of the sum
+compiled it is one call of about 2 us, and the ``iapf`` step 5.6-6.0 us
+instead of 13-20 (docs/performance.md, runs 21-26). Same formulas, same order of the sum
 over obstacles (one disc per group: the nearest, the first of equal ones);
 ``exp`` comes from LLVM's libm instead of numpy's, so forces agree to a few
 ulps, not bit for bit (tests/test_vo_compiled.py compares them).

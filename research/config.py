@@ -371,11 +371,12 @@ class IAPFPlannerConfig(PlannerConfig):
     # and its command: "numpy" (research.planners.apf, the reference),
     # "numba" (research.apf_compiled, the same formulas in one compiled call,
     # the one IAPF-MVVO's IAPF mode runs: forces within a few ulps of the
-    # reference, a step 1.6-2.4x faster at N <= 1000; a ConfigError naming
-    # `pip install numba` when numba is missing), "auto" (numba when it is
-    # installed: the default, as for planner.vo.backend). numba's load costs
-    # a fresh process about 0.6 s once (a two_static run: 1.3 s against 0.7 s
-    # on numpy), which a sweep worker pays at its warm-up, before its first job.
+    # reference, a step 2-3x faster at N = 100 and 1.6x or more at 1000; a
+    # ConfigError naming `pip install numba` when numba is missing), "auto"
+    # (numba when it is installed: the default, as for planner.vo.backend).
+    # numba's load costs a fresh process about 0.6 s once (a two_static run:
+    # 1.3 s against 0.7 s on numpy), which a sweep worker pays at its
+    # warm-up, before its first job.
     backend: str = "auto"
 
 
