@@ -913,8 +913,8 @@ def render(result: dict) -> str:
             f"{o['import_rerun_s']:.2f} s",
             f"- each further job: {o['per_job_s']['1']:.3f} s wall, {o['per_job_cpu_s']['1']:.3f} s CPU with 1 "
             f"worker; {o['per_job_s']['2']:.3f} s wall, {o['per_job_cpu_s']['2']:.3f} s CPU with 2 "
-            "(two free cores would halve the wall time; with 2 the second worker's warm-up is spread over the jobs, "
-            "as the sweep of one job has one warm-up)",
+            "(two free cores would halve the wall time; with 2 the fork server, which warms up once and forks "
+            "the workers, is spread over the jobs, against the launching process's own warm-up in the sweep of one job)",
             f"- the same job in this process: compose {o['in_process']['compose_logged_cpu_s']:.3f} s CPU, run "
             f"{o['in_process']['run_logged_cpu_s']:.3f} s CPU logged "
             f"({o['in_process']['run_unlogged_cpu_s']:.3f} s unlogged)",

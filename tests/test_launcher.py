@@ -78,16 +78,38 @@ def fail():
 """
 
 
-@pytest.mark.parametrize("method", ["fork", "spawn"])
-def test_each_worker_warms_up_once_before_its_jobs(app, method):
+def warmed_pids(tmp):
+    return [int(p.name.split("_")[1]) for p in (tmp / "out").glob("warm_*")]
+
+
+def test_fork_workers_are_forked_warm_from_one_server_that_warmed_up_once(app):
+    """start_method fork: one copy of the launching process warms up (while
+    the sweeper checks the configs) and every worker is forked from it, so
+    the warm-up runs once whatever the number of workers; the server is gone
+    when the sweep ends."""
     run, outputs, tmp = app
     (tmp / "warm.py").write_text(WARM)
-    r = run("hydra.launcher.n_jobs=2", f"hydra.launcher.start_method={method}", "hydra.launcher.warm_up=warm.mark",
+    r = run("hydra.launcher.n_jobs=2", "hydra.launcher.start_method=fork", "hydra.launcher.warm_up=warm.mark",
             "x=range(0,6)")
     assert r.returncode == 0, r.stderr[-3000:]
-    warmed = {int(p.name.split("_")[1]) for p in (tmp / "out").glob("warm_*")}
-    assert len(list((tmp / "out").glob("warm_*"))) == 2
-    assert warmed == {d["pid"] for d in outputs().values()}  # the very workers that ran the jobs
+    [server] = warmed_pids(tmp)
+    done = outputs()
+    workers = {d["pid"] for d in done.values()}
+    assert len(workers) == 2 and server not in workers
+    assert {d["parent"] for d in done.values()} == {server}  # forked by the server, which warmed up
+    assert all(d["frozen"] > 1000 for d in done.values())  # the server's imports, frozen before the fork
+    with pytest.raises(ProcessLookupError):
+        os.kill(server, 0)
+
+
+def test_spawn_workers_each_warm_up_once_before_their_jobs(app):
+    run, outputs, tmp = app
+    (tmp / "warm.py").write_text(WARM)
+    r = run("hydra.launcher.n_jobs=2", "hydra.launcher.start_method=spawn", "hydra.launcher.warm_up=warm.mark",
+            "x=range(0,6)")
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert len(warmed_pids(tmp)) == 2
+    assert set(warmed_pids(tmp)) == {d["pid"] for d in outputs().values()}  # the very workers that ran the jobs
 
 
 def test_a_failing_warm_up_is_reported_and_the_jobs_still_run(app):
@@ -203,26 +225,34 @@ def test_an_unpicklable_job_error_comes_back_as_text():
 def test_a_sweep_smaller_than_n_jobs_starts_one_worker_per_job(app):
     run, outputs, tmp = app
     (tmp / "warm.py").write_text(WARM)
-    r = run("hydra.launcher.n_jobs=4", "hydra.launcher.warm_up=warm.mark", "x=range(0,3)")
+    # spawn: every worker warms up itself, so the warm-ups count the workers
+    r = run("hydra.launcher.n_jobs=4", "hydra.launcher.start_method=spawn", "hydra.launcher.warm_up=warm.mark",
+            "x=range(0,3)")
     assert r.returncode == 0, r.stderr[-3000:]
     assert "Launching 3 jobs on 3 worker processes" in r.stdout + r.stderr
-    assert len(list((tmp / "out").glob("warm_*"))) == 3  # no idle fourth worker warmed up
+    assert len(list((tmp / "out").glob("warm_*"))) == 3  # no idle fourth worker started
     r = run("hydra.launcher.n_jobs=4", "hydra.launcher.warm_up=warm.mark", "x=7")
     assert r.returncode == 0, r.stderr[-3000:]
     assert "Launching 1 jobs in this process" in r.stdout + r.stderr
     assert outputs()[7]["pid"] not in {d["pid"] for x, d in outputs().items() if x != 7}
 
 
-def test_workers_are_replaced_after_jobs_per_worker_jobs(app):
+@pytest.mark.parametrize("method", ["fork", "spawn"])
+def test_workers_are_replaced_after_jobs_per_worker_jobs(app, method):
     run, outputs, tmp = app
     (tmp / "warm.py").write_text(WARM)
-    r = run("hydra.launcher.n_jobs=2", "hydra.launcher.warm_up=warm.mark", "hydra.launcher.jobs_per_worker=2",
-            "x=range(0,9)")
+    r = run("hydra.launcher.n_jobs=2", f"hydra.launcher.start_method={method}", "hydra.launcher.warm_up=warm.mark",
+            "hydra.launcher.jobs_per_worker=2", "x=range(0,9)")
     assert r.returncode == 0, r.stderr[-3000:]
-    assert sorted(outputs()) == list(range(9))  # every job ran, once
-    # 9 jobs, 4 per pool of two workers: three pools, each warmed up twice
-    assert len(list((tmp / "out").glob("warm_*"))) == 6
-    assert {d["pid"] for d in outputs().values()} <= {int(p.name.split("_")[1]) for p in (tmp / "out").glob("warm_*")}
+    done = outputs()
+    assert sorted(done) == list(range(9))  # every job ran, once
+    # 9 jobs, 4 per pool of two workers: three pools, none sharing a worker
+    pools = [{done[x]["pid"] for x in xs} for xs in (range(0, 4), range(4, 8), range(8, 9))]
+    assert all(a.isdisjoint(b) for i, a in enumerate(pools) for b in pools[i + 1:])
+    if method == "fork":  # the new workers are forked warm from the same server: one warm-up in all
+        assert len(warmed_pids(tmp)) == 1 and {d["parent"] for d in done.values()} == set(warmed_pids(tmp))
+    else:  # each pool's two workers warm up
+        assert len(warmed_pids(tmp)) == 6 and set().union(*pools) <= set(warmed_pids(tmp))
 
 
 def test_jobs_per_worker_must_be_positive():
@@ -232,3 +262,40 @@ def test_jobs_per_worker_must_be_positive():
         with pytest.raises(ValueError, match="hydra.launcher.jobs_per_worker"):
             ProcessPoolLauncher(n_jobs=2, jobs_per_worker=bad)
     assert ProcessPoolLauncher(n_jobs=2, jobs_per_worker=None).jobs_per_worker is None
+
+
+def test_a_killed_fork_server_is_replaced_and_the_last_one_stopped(tmp_path):
+    """A pool started after the fork server died (killed) gets a fresh
+    server, forked from the launching process; its stop() reaps it."""
+    probe = tmp_path / "probe.py"
+    probe.write_text(textwrap.dedent('''
+        import os, signal, time
+        from hydra_plugins.research_launcher import _core as ppl, _warm_fork
+
+        def fake(idx, overrides, shared=None):
+            return os.getppid()  # the server that forked this worker
+
+        ppl.run_jobs.__globals__["execute_job"] = fake
+        server = ppl.start_server((None, None, None))
+        parents = []
+        for round in range(2):
+            pool = ppl.start_pool((None, None, None), "fork", 2, server=server)
+            parents.append((ppl.run_jobs(pool, [["a=0"], ["a=1"]], 0), server.pid))
+            pool.shutdown()
+            if round == 0:
+                os.kill(server.pid, signal.SIGKILL)
+                time.sleep(0.2)
+        (first, server1), (second, server2) = parents
+        print(first == [server1, server1], second == [server2, server2], server1 != server2)
+        server.stop()
+        print(server.pid is None and not _warm_fork._SERVERS)
+        try:
+            os.kill(server2, 0)
+            print("alive")
+        except ProcessLookupError:
+            print("reaped")
+    '''))
+    r = subprocess.run([sys.executable, str(probe)], capture_output=True, text=True, timeout=120,
+                       cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["True", "True", "True", "True", "reaped"]

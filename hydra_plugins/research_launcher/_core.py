@@ -70,14 +70,16 @@ def set_state(state: Any) -> None:
 
 
 def _init_worker(state: Any, warm_up: Optional[str] = None) -> None:
-    """A worker's start: Hydra's state (``set_state``); then
-    ``warm_up_and_freeze``. An idle worker ignores Ctrl-C (the
+    """A worker's start: Hydra's state (``set_state``; None: a worker forked
+    from the warm server has it already); then ``warm_up_and_freeze``
+    (done already in such a worker). An idle worker ignores Ctrl-C (the
     launching process handles it); a job takes it (``execute_job``), so its
     episode cleans up as in a plain run."""
     global _IN_WORKER
     _IN_WORKER = True
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    set_state(state)
+    if state is not None:
+        set_state(state)
     warm_up_and_freeze(warm_up)
 
 
@@ -195,17 +197,46 @@ def _sendable(ret: JobReturn) -> JobReturn:
     return ret
 
 
-def start_pool(state: Any, method: str, workers: int, warm_up: Optional[str] = None):
-    """``workers`` processes, started now: each gets ``state`` and runs
-    ``warm_up`` while the launching process goes on (Hydra's sweeper checks
-    the sweep's configs between the launcher's setup and its first launch)."""
+def start_server(state: Any, warm_up: Optional[str] = None):
+    """For the ``fork`` start method: a warm fork server (``_warm_fork``),
+    forked now, which takes ``state`` (``set_state``) and runs
+    ``warm_up_and_freeze`` while the launching process goes on (Hydra's
+    sweeper checks the sweep's configs between the launcher's setup and its
+    first launch). Workers forked from it (``start_pool``) start warm. Its
+    ``stop()`` ends it once its workers are gone."""
+    from . import _warm_fork
+
+    def prepare() -> None:
+        set_state(state)
+        warm_up_and_freeze(warm_up)
+
+    return _warm_fork.start(prepare)
+
+
+def start_pool(state: Any, method: str, workers: int, warm_up: Optional[str] = None, server=None):
+    """``workers`` processes, started now. ``fork``: forked from ``server``
+    (``start_server``; a fork server is started for the pool when none is
+    given, and stopped with it), warm and with Hydra's state from the start.
+    ``forkserver``, ``spawn``: each gets ``state`` pickled and runs
+    ``warm_up`` itself."""
     import multiprocessing
+    import weakref
     from concurrent.futures import ProcessPoolExecutor
 
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context(method),
-                               initializer=_init_worker, initargs=(state, warm_up))
-    # the first submission starts every worker (fork: all at once; other
-    # methods: one per submission while there are fewer than ``workers``)
+    own = None
+    if method == "fork":
+        from . import _warm_fork
+
+        if server is None:
+            server = own = start_server(state, warm_up)
+        context, initargs = _warm_fork.WarmForkContext(server), (None, None)
+    else:
+        context, initargs = multiprocessing.get_context(method), (state, warm_up)
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_init_worker, initargs=initargs)
+    if own is not None:  # after the pool's workers (finalizers run in the reverse order of their creation)
+        weakref.finalize(pool, own.stop)
+    # the first submissions start every worker (one per submission while
+    # there are fewer than ``workers``)
     for _ in range(workers):
         pool.submit(_started)
     return pool

@@ -11,9 +11,10 @@ faster than one (docs/performance.md).
 
 Here each worker receives that state once, when it starts:
 
-- with the ``fork`` start method (the default where the platform has it) a
-  worker is a copy of the launching process, state and imports included,
-  and nothing is pickled;
+- with the ``fork`` start method (the default where the platform has it)
+  the launcher's setup forks one copy of the launching process, state and
+  imports included, which runs the warm-up and then forks every worker
+  (``_warm_fork``): nothing is pickled, and the warm-up runs once per sweep;
 - with ``forkserver`` or ``spawn`` the state is pickled once per worker
   (by cloudpickle, as joblib does, since Hydra's task function is not
   importable by name).
@@ -70,11 +71,12 @@ class ProcessPoolLauncher(Launcher):
         self.task_function: Optional[TaskFunction] = None
         self.hydra_context: Optional[HydraContext] = None
         self.pool = None
+        self.server = None  # the warm fork server (start_method fork)
 
     def setup(self, *, hydra_context: HydraContext, task_function: TaskFunction, config: DictConfig) -> None:
-        """Keep Hydra's state and start the workers now (unless the jobs run
-        in this process): they start and warm up while the sweeper checks
-        the sweep's configs."""
+        """Keep Hydra's state and, unless the jobs run in this process, start
+        what warms up while the sweeper checks the sweep's configs: the fork
+        server (``fork``), or the workers themselves."""
         import sys
 
         from ._core import worker_count
@@ -85,17 +87,28 @@ class ProcessPoolLauncher(Launcher):
         size = _sweep_size(config)
         self.workers = worker_count(self.n_jobs, size or sys.maxsize)
         # one worker: in this process when the sweep is known to fit one
-        # worker's jobs_per_worker; otherwise on a worker process, forked now
-        # (never after jobs ran here: a fork must not copy rerun's threads)
+        # worker's jobs_per_worker; otherwise on a worker process, started from
+        # here (never forked after jobs ran here: a fork must not copy
+        # rerun's threads; the fork server is forked before any job)
         self.in_process = self.workers == 1 and size is not None and (
             self.jobs_per_worker is None or size <= self.jobs_per_worker)
-        if not self.in_process and self.pool is None:
+        if self.in_process or self.pool is not None:
+            return
+        if self.start_method == "fork":
+            # the warm server now; the workers, forked from it, at the first
+            # launch (forking one waits for the server's warm-up)
+            from ._core import start_server
+
+            if self.server is None:
+                self.server = start_server(self._state(), self.warm_up)
+                weakref.finalize(self, self.server.stop)
+        else:
             self._start()
 
     def _start(self) -> None:
         from ._core import start_pool
 
-        self.pool = start_pool(self._state(), self.start_method, self.workers, self.warm_up)
+        self.pool = start_pool(self._state(), self.start_method, self.workers, self.warm_up, self.server)
         self.jobs_on_pool = 0
         weakref.finalize(self, self.pool.shutdown, wait=True, cancel_futures=True)
 

@@ -1,0 +1,185 @@
+"""Workers forked from one warmed-up copy of the launching process.
+
+With plain ``fork`` every worker is a copy of the launching process made at
+the launcher's setup, and each then runs the warm-up itself (rerun's import,
+numba's cache: about 1 s of CPU). Two workers pay it twice, on a 2-core
+machine at the same time as the sweeper's check of the configs in the
+launching process: three processes on two cores.
+
+Here the launching process forks *one* copy at setup, the server. The server
+runs the warm-up once (on the other core, while the sweeper checks the
+configs), freezes what it loaded out of the garbage collector's scans, and
+then serves as a fork server: every worker is a fork of it, warm from its
+first instruction. Workers that replace the old ones after
+``jobs_per_worker`` jobs are forked warm too.
+
+The serving is Python's own ``multiprocessing.forkserver``: its server loop
+(``forkserver.main``), its protocol (the worker's pipes and the pool's
+queues passed over a unix socket, the exit code read back from the
+server), and its ``Popen``; only the server is started by ``os.fork``
+instead of a fresh interpreter, so it holds Hydra's state and the
+launching process's imports already. A worker is then a grandchild of the
+launching process, waited for by the server, as with ``forkserver``.
+Checked on CPython 3.11, 3.12 and 3.13, whose ``forkserver.main`` and
+``popen_forkserver.Popen`` are the same.
+
+Forking after the warm-up is safe for what it loads: rerun starts its
+threads only when a recording starts (none does in the server), and numba
+loads machine code without threads.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import time
+from multiprocessing import connection, forkserver, popen_forkserver, process, resource_tracker, util
+from multiprocessing.context import ForkServerContext, reduction, set_spawning_popen
+from typing import Optional
+
+# the servers of this process by key: a process object carries its server's
+# key (it is pickled to the child, the server is not) and _Popen finds it here
+_SERVERS: dict[int, "WarmForkServer"] = {}
+
+
+class WarmForkServer(forkserver.ForkServer):
+    """``forkserver.ForkServer``, started as a fork of this process that
+    runs ``prepare`` (Hydra's state, the warm-up) before it serves."""
+
+    def __init__(self, prepare) -> None:
+        super().__init__()
+        self._prepare = prepare
+        self.key = id(self)
+        _SERVERS[self.key] = self
+
+    @property
+    def pid(self) -> Optional[int]:
+        return self._forkserver_pid
+
+    def ensure_running(self) -> None:
+        with self._lock:
+            _SERVERS[self.key] = self
+            resource_tracker.ensure_running()  # the workers' queues' semaphores are registered with it
+            if self._forkserver_pid is not None:
+                pid, _ = os.waitpid(self._forkserver_pid, os.WNOHANG)
+                if not pid:
+                    return  # alive
+                os.close(self._forkserver_alive_fd)  # died (killed): a new one below
+                self._forkserver_address = self._forkserver_alive_fd = self._forkserver_pid = None
+            with socket.socket(socket.AF_UNIX) as listener:
+                address = connection.arbitrary_address("AF_UNIX")
+                listener.bind(address)
+                if not util.is_abstract_socket_namespace(address):
+                    os.chmod(address, 0o600)
+                listener.listen()
+                # every client (this process, each worker) holds the write
+                # end: the server exits once all of them have closed it
+                alive_r, alive_w = os.pipe()
+                pid = os.fork()
+                if pid == 0:
+                    os.close(alive_w)
+                    _serve(listener.fileno(), alive_r, self._prepare)  # never returns
+                os.close(alive_r)
+            self._forkserver_address, self._forkserver_alive_fd, self._forkserver_pid = address, alive_w, pid
+
+    def stop(self, timeout_s: float = 10.0) -> None:
+        """Ask the server to exit (it does once every worker has exited too)
+        and reap it; killed if it is still there after ``timeout_s``."""
+        with self._lock:
+            if self._forkserver_pid is None:
+                _SERVERS.pop(self.key, None)
+                return
+            os.close(self._forkserver_alive_fd)
+            pid, self._forkserver_pid, self._forkserver_alive_fd = self._forkserver_pid, None, None
+            address, self._forkserver_address = self._forkserver_address, None
+            deadline = time.monotonic() + timeout_s
+            while os.waitpid(pid, os.WNOHANG)[0] == 0:
+                if time.monotonic() > deadline:
+                    os.kill(pid, signal.SIGKILL)
+                    os.waitpid(pid, 0)
+                    break
+                time.sleep(0.01)
+            if address and not util.is_abstract_socket_namespace(address):
+                try:
+                    os.unlink(address)
+                except FileNotFoundError:
+                    pass
+        _SERVERS.pop(self.key, None)
+
+
+def _serve(listener_fd: int, alive_r: int, prepare) -> None:
+    """The server's life: ``prepare()``, then Python's fork-server loop,
+    which returns (SystemExit) when every client has gone. Ctrl-C in a
+    terminal reaches the server too; it ignores it (as Python's fork server
+    does), and the workers it forks get the handler back."""
+    code = 0
+    try:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        prepare()
+        forkserver.main(listener_fd, alive_r, preload=[])
+    except SystemExit:
+        pass
+    except BaseException:  # noqa: BLE001  reported; the launching process sees no worker start
+        import traceback
+
+        traceback.print_exc()
+        code = 1
+    finally:
+        os._exit(code)  # no interpreter teardown: nothing here is the server's own to clean up
+
+
+class _Popen(popen_forkserver.Popen):
+    """``popen_forkserver.Popen`` asking the process's server for the child
+    (the stdlib one asks the module's own server)."""
+
+    def _launch(self, process_obj) -> None:
+        import io
+
+        from multiprocessing import spawn
+
+        server = _SERVERS[process_obj._server_key]
+        prep_data = spawn.get_preparation_data(process_obj._name)
+        buf = io.BytesIO()
+        set_spawning_popen(self)
+        try:
+            reduction.dump(prep_data, buf)
+            reduction.dump(process_obj, buf)
+        finally:
+            set_spawning_popen(None)
+        self.sentinel, w = server.connect_to_new_process(self._fds)
+        _parent_w = os.dup(w)  # the child's sentinel of this process, as in the stdlib
+        self.finalizer = util.Finalize(self, util.close_fds, (_parent_w, self.sentinel))
+        with open(w, "wb", closefd=True) as f:
+            f.write(buf.getbuffer())
+        self.pid = forkserver.read_signed(self.sentinel)
+
+
+class _Process(process.BaseProcess):
+    _start_method = "forkserver"
+
+    @staticmethod
+    def _Popen(process_obj):
+        return _Popen(process_obj)
+
+
+class WarmForkContext(ForkServerContext):
+    """A multiprocessing context for ``ProcessPoolExecutor`` whose processes
+    are forked by ``server``. To everything else it is the ``forkserver``
+    context (named semaphores, fds passed to the children)."""
+
+    def __init__(self, server: "WarmForkServer") -> None:
+        self._server_key = server.key
+
+    def Process(self, *args, **kwargs) -> _Process:  # noqa: N802  (multiprocessing's name)
+        p = _Process(*args, **kwargs)
+        p._server_key = self._server_key
+        return p
+
+
+def start(prepare) -> WarmForkServer:
+    """A new server, forked now: it runs ``prepare`` while this process goes
+    on. Stop it with its ``stop`` once its workers are done."""
+    server = WarmForkServer(prepare)
+    server.ensure_running()
+    return server
