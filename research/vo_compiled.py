@@ -336,20 +336,35 @@ def _curves(cd, horizon):
     circles = np.empty((n_circles, 3))
     k = 0
     for i in range(m):
-        ax, ay, half, d, rad = cd[i, 2], cd[i, 3], cd[i, 4], cd[i, 5], cd[i, 6]
-        truncated = finite and not (d <= rad)
+        d, rad = cd[i, 5], cd[i, 6]
+        truncated, cx, cy, cr = _truncation_circle(cd, i, horizon)
         offset = math.sqrt(max((d - rad) * (d + rad), 0.0)) / h if truncated else 0.0
         for e in range(2):
             row = lines[2 * i + e]
             row[0], row[1] = cd[i, 0], cd[i, 1]
-            row[2], row[3] = _rotate(ax, ay, half if e == 0 else -half)
+            row[2], row[3] = _edge_direction(cd, i, e)
             row[4] = offset
         if truncated:
-            circles[k, 0] = cd[i, 0] + cd[i, 7] / h
-            circles[k, 1] = cd[i, 1] + cd[i, 8] / h
-            circles[k, 2] = rad / h
+            circles[k, 0], circles[k, 1], circles[k, 2] = cx, cy, cr
             k += 1
     return lines, circles
+
+
+@njit(cache=True)
+def _edge_direction(cd, i, e):
+    """Unit direction of cone i's edge e of ``cd`` (0: the +half-angle edge)."""
+    return _rotate(cd[i, 2], cd[i, 3], cd[i, 4] if e == 0 else -cd[i, 4])
+
+
+@njit(cache=True)
+def _truncation_circle(cd, i, horizon):
+    """(truncated, centre x, centre y, radius) of cone i of ``cd``: a cone is
+    truncated when the horizon is finite and its apex is outside the disc
+    (d > r); the circle holds the velocities reaching the disc's edge at the
+    horizon, centre u + c / h, radius r / h."""
+    if not (math.isfinite(horizon) and not (cd[i, 5] <= cd[i, 6])):
+        return False, 0.0, 0.0, 0.0
+    return True, cd[i, 0] + cd[i, 7] / horizon, cd[i, 1] + cd[i, 8] / horizon, cd[i, 6] / horizon
 
 
 @njit(cache=True)
@@ -1130,20 +1145,18 @@ def _fastest_on_ray(gx, gy, rv, cd, horizon):
         return False, 0.0
     s_hi = max(s_hi, s_lo)
     m = cd.shape[0]
-    finite = math.isfinite(horizon)
-    h = horizon if finite else 1.0
     lo, hi = np.empty(5 * m), np.empty(5 * m)
     n = 0
     bp = np.empty(4)
     for i in range(m):
-        ux, uy, ax, ay, half, d, rad = cd[i, 0], cd[i, 1], cd[i, 2], cd[i, 3], cd[i, 4], cd[i, 5], cd[i, 6]
+        ux, uy, rad = cd[i, 0], cd[i, 1], cd[i, 6]
         for e in range(2):  # the edge lines: apex + t * direction
-            dx, dy = _rotate(ax, ay, half if e == 0 else -half)
+            dx, dy = _edge_direction(cd, i, e)
             den = gx * dy - gy * dx
             bp[e] = (ux * dy - uy * dx) / den if abs(den) > _PARALLEL else math.inf
         bp[2] = bp[3] = math.inf
-        if finite and not (d <= rad):  # truncated: the circle of velocities arriving at the horizon
-            ccx, ccy, cr_ = ux + cd[i, 7] / h, uy + cd[i, 8] / h, rad / h
+        truncated, ccx, ccy, cr_ = _truncation_circle(cd, i, horizon)
+        if truncated:  # the circle of velocities arriving at the horizon
             beta = ccx * gx + ccy * gy
             cross = gx * ccy - gy * ccx
             cdisc = cr_ * cr_ - cross * cross
