@@ -164,7 +164,8 @@ def test_a_dead_worker_stops_the_sweep_naming_the_unfinished_jobs(app):
     r = run("hydra.launcher.n_jobs=2", "x=range(0,4)", "crash_at=1")
     assert r.returncode != 0
     assert "a sweep worker process died" in r.stderr
-    assert "x=1" in r.stderr.split("a sweep worker process died")[1]
+    # the message itself, the last occurrence (Python 3.13 also prints the source line that raises it)
+    assert "x=1" in r.stderr.rsplit("a sweep worker process died", 1)[1]
 
 
 def test_results_come_back_in_job_order(app, monkeypatch):

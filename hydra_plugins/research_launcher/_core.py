@@ -31,6 +31,18 @@ _IN_WORKER = False
 _FROZEN = False  # freeze_imports done
 
 
+def cloudpickle():
+    """The cloudpickle module: the package itself where it is installed
+    (joblib >= 1.6 depends on it and no longer vendors a copy), else the copy
+    in joblib < 1.6 (``joblib.externals.cloudpickle``). The launching process
+    and its workers share the environment, so both ends pick the same one."""
+    try:
+        import cloudpickle as module
+    except ImportError:
+        from joblib.externals import cloudpickle as module
+    return module
+
+
 def worker_count(n_jobs: int, jobs: int) -> int:
     """Workers for a batch of ``jobs``: ``n_jobs``, -1 for every core this
     process may run on, never more than the jobs."""
@@ -176,9 +188,7 @@ def _execute(idx, overrides, hydra_context, config, task_function):
                   job_dir_key="hydra.sweep.dir", job_subdir_key="hydra.sweep.subdir")
     ret = _sendable(ret)
     if _PICKLED:
-        from joblib.externals import cloudpickle
-
-        return cloudpickle.dumps(ret)
+        return cloudpickle().dumps(ret)
     return ret
 
 

@@ -20,8 +20,9 @@ server), and its ``Popen``; only the server is started by ``os.fork``
 instead of a fresh interpreter, so it holds Hydra's state and the
 launching process's imports already. A worker is then a grandchild of the
 launching process, waited for by the server, as with ``forkserver``.
-Checked on CPython 3.11, 3.12 and 3.13, whose ``forkserver.main`` and
-``popen_forkserver.Popen`` are the same.
+``forkserver.main``, ``connect_to_new_process`` and
+``popen_forkserver.Popen`` are the same in CPython 3.11, 3.12 and 3.13, and
+tests/test_launcher.py passes on 3.11.7, 3.12.1 and 3.13.0.
 
 Forking after the warm-up is safe for what it loads: rerun starts its
 threads only when a recording starts (none does in the server), and numba

@@ -117,9 +117,10 @@ class ProcessPoolLauncher(Launcher):
         if self.start_method == "fork":
             return state  # a forked worker has it in its memory
         from hydra.core.singleton import Singleton
-        from joblib.externals import cloudpickle
 
-        return cloudpickle.dumps((*state, Singleton.get_state()))
+        from ._core import cloudpickle
+
+        return cloudpickle().dumps((*state, Singleton.get_state()))
 
     def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> Sequence[JobReturn]:
         from hydra.core.utils import configure_log, filter_overrides, setup_globals
