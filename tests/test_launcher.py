@@ -300,3 +300,28 @@ def test_a_killed_fork_server_is_replaced_and_the_last_one_stopped(tmp_path):
                        cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     assert r.returncode == 0, r.stderr
     assert r.stdout.split() == ["True", "True", "True", "True", "reaped"]
+
+
+def test_a_fork_server_that_dies_preparing_stops_the_sweep_with_a_clear_error(tmp_path):
+    """A server whose preparation fails (not the warm-up: that one is only
+    logged) cannot fork workers: starting the pool raises an error naming
+    the fork server, instead of hanging or a bare EOFError."""
+    probe = tmp_path / "probe.py"
+    probe.write_text(textwrap.dedent('''
+        from hydra_plugins.research_launcher import _core as ppl, _warm_fork
+
+        def broken():
+            raise RuntimeError("cannot prepare")
+
+        server = _warm_fork.start(broken)
+        try:
+            ppl.start_pool(None, "fork", 2, server=server)
+        except RuntimeError as err:
+            print("raised:", err)
+        server.stop()
+    '''))
+    r = subprocess.run([sys.executable, str(probe)], capture_output=True, text=True, timeout=120,
+                       cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    assert r.returncode == 0, r.stderr
+    assert "raised: the sweep's fork server" in r.stdout and "exited before it forked a worker" in r.stdout
+    assert "cannot prepare" in r.stderr  # the server's own traceback

@@ -148,12 +148,17 @@ class _Popen(popen_forkserver.Popen):
             reduction.dump(process_obj, buf)
         finally:
             set_spawning_popen(None)
-        self.sentinel, w = server.connect_to_new_process(self._fds)
-        _parent_w = os.dup(w)  # the child's sentinel of this process, as in the stdlib
-        self.finalizer = util.Finalize(self, util.close_fds, (_parent_w, self.sentinel))
-        with open(w, "wb", closefd=True) as f:
-            f.write(buf.getbuffer())
-        self.pid = forkserver.read_signed(self.sentinel)
+        try:
+            self.sentinel, w = server.connect_to_new_process(self._fds)
+            _parent_w = os.dup(w)  # the child's sentinel of this process, as in the stdlib
+            self.finalizer = util.Finalize(self, util.close_fds, (_parent_w, self.sentinel))
+            with open(w, "wb", closefd=True) as f:
+                f.write(buf.getbuffer())
+            self.pid = forkserver.read_signed(self.sentinel)
+        except (OSError, EOFError) as err:
+            raise RuntimeError(
+                f"the sweep's fork server (process {server.pid}) exited before it forked a worker "
+                f"({type(err).__name__}: {err}); its own error, if any, is printed above") from err
 
 
 class _Process(process.BaseProcess):
