@@ -75,6 +75,9 @@ def mark():
         pass
 def fail():
     raise RuntimeError("no luck warming up")
+def slow():
+    import time
+    time.sleep(3)
 """
 
 
@@ -325,3 +328,55 @@ def test_a_fork_server_that_dies_preparing_stops_the_sweep_with_a_clear_error(tm
     assert r.returncode == 0, r.stderr
     assert "raised: the sweep's fork server" in r.stdout and "exited before it forked a worker" in r.stdout
     assert "cannot prepare" in r.stderr  # the server's own traceback
+
+
+def _alive_in_group(pgid: int) -> list[int]:
+    """Processes of process group ``pgid`` that are not zombies (the init of
+    some containers reaps orphans late)."""
+    alive = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[2]) == pgid and fields[0] != "Z":
+            alive.append(int(entry))
+    return alive
+
+
+def test_ctrl_c_while_the_fork_server_warms_up_leaves_no_process(app):
+    """Ctrl-C (SIGINT to the sweep's process group) while the launching
+    process waits for the server's warm-up: it exits, no job ran and nothing
+    of the sweep stays alive (the server, which ignores SIGINT, exits once
+    its warm-up is done and the launching process has gone). Found by hand
+    before the launching process waited for the server's readiness first
+    (``WarmForkServer.wait_ready``): a Ctrl-C just as a worker was being
+    forked left that worker running without a pool, 1 time in 8; that window
+    is now milliseconds wide and is not reproduced here."""
+    import signal
+    import time
+
+    _, outputs, tmp = app
+    (tmp / "warm.py").write_text(WARM)
+    proc = subprocess.Popen([sys.executable, str(tmp / "app.py"), "-m", "hydra/launcher=process_pool",
+                             f"hydra.sweep.dir={tmp / 'sweep'}", "hydra.launcher.n_jobs=2",
+                             "hydra.launcher.warm_up=warm.slow", "x=range(0,4)"],
+                            cwd=tmp, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        time.sleep(1.5)  # set up, the configs checked; the server sleeps in its warm-up for 3 s
+        os.killpg(proc.pid, signal.SIGINT)
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode != 0
+    deadline = time.monotonic() + 10
+    while _alive_in_group(proc.pid) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert _alive_in_group(proc.pid) == []
+    assert outputs() == {}  # interrupted before any job

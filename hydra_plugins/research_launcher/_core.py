@@ -239,6 +239,7 @@ def start_pool(state: Any, method: str, workers: int, warm_up: Optional[str] = N
 
         if server is None:
             server = own = start_server(state, warm_up)
+        server.wait_ready()
         context, initargs = _warm_fork.WarmForkContext(server), (None, None)
     else:
         context, initargs = multiprocessing.get_context(method), (state, warm_up)
@@ -246,9 +247,14 @@ def start_pool(state: Any, method: str, workers: int, warm_up: Optional[str] = N
     if own is not None:  # after the pool's workers (finalizers run in the reverse order of their creation)
         weakref.finalize(pool, own.stop)
     # the first submissions start every worker (one per submission while
-    # there are fewer than ``workers``)
-    for _ in range(workers):
-        pool.submit(_started)
+    # there are fewer than ``workers``); if that fails or is interrupted,
+    # the workers started are stopped
+    try:
+        for _ in range(workers):
+            pool.submit(_started)
+    except BaseException:
+        stop_workers(pool, grace_s=0.0)
+        raise
     return pool
 
 

@@ -52,6 +52,7 @@ class WarmForkServer(forkserver.ForkServer):
         super().__init__()
         self._prepare = prepare
         self.key = id(self)
+        self._ready_fd: Optional[int] = None  # read end of the pipe the server writes to once prepared
         _SERVERS[self.key] = self
 
     @property
@@ -68,6 +69,7 @@ class WarmForkServer(forkserver.ForkServer):
                     return  # alive
                 os.close(self._forkserver_alive_fd)  # died (killed): a new one below
                 self._forkserver_address = self._forkserver_alive_fd = self._forkserver_pid = None
+                self._close_ready()
             with socket.socket(socket.AF_UNIX) as listener:
                 address = connection.arbitrary_address("AF_UNIX")
                 listener.bind(address)
@@ -77,12 +79,36 @@ class WarmForkServer(forkserver.ForkServer):
                 # every client (this process, each worker) holds the write
                 # end: the server exits once all of them have closed it
                 alive_r, alive_w = os.pipe()
+                ready_r, ready_w = os.pipe()
                 pid = os.fork()
                 if pid == 0:
                     os.close(alive_w)
-                    _serve(listener.fileno(), alive_r, self._prepare)  # never returns
+                    os.close(ready_r)
+                    _serve(listener.fileno(), alive_r, ready_w, self._prepare)  # never returns
                 os.close(alive_r)
+                os.close(ready_w)
             self._forkserver_address, self._forkserver_alive_fd, self._forkserver_pid = address, alive_w, pid
+            self._ready_fd = ready_r
+
+    def wait_ready(self) -> None:
+        """Block until the server has run its ``prepare`` (at once when it
+        has). Nothing is half-started while this waits, so a Ctrl-C here
+        leaves no worker behind (a worker's start, once the server serves,
+        takes milliseconds). A server that died preparing raises."""
+        self.ensure_running()
+        if self._ready_fd is None:
+            return
+        if os.read(self._ready_fd, 1) != b"1":
+            pid = self._forkserver_pid
+            self._close_ready()
+            raise RuntimeError(f"the sweep's fork server (process {pid}) exited before it forked a worker; "
+                               f"its own error, if any, is printed above")
+        self._close_ready()
+
+    def _close_ready(self) -> None:
+        if self._ready_fd is not None:
+            os.close(self._ready_fd)
+            self._ready_fd = None
 
     def stop(self, timeout_s: float = 10.0) -> None:
         """Ask the server to exit (it does once every worker has exited too)
@@ -92,6 +118,7 @@ class WarmForkServer(forkserver.ForkServer):
                 _SERVERS.pop(self.key, None)
                 return
             os.close(self._forkserver_alive_fd)
+            self._close_ready()
             pid, self._forkserver_pid, self._forkserver_alive_fd = self._forkserver_pid, None, None
             address, self._forkserver_address = self._forkserver_address, None
             deadline = time.monotonic() + timeout_s
@@ -109,18 +136,23 @@ class WarmForkServer(forkserver.ForkServer):
         _SERVERS.pop(self.key, None)
 
 
-def _serve(listener_fd: int, alive_r: int, prepare) -> None:
-    """The server's life: ``prepare()``, then Python's fork-server loop,
-    which returns (SystemExit) when every client has gone. Ctrl-C in a
-    terminal reaches the server too; it ignores it (as Python's fork server
-    does), and the workers it forks get the handler back."""
+def _serve(listener_fd: int, alive_r: int, ready_w: int, prepare) -> None:
+    """The server's life: ``prepare()``, a byte on ``ready_w``, then
+    Python's fork-server loop, which returns (SystemExit) when every client
+    has gone; then it reaps the workers it forked that have not been reaped
+    yet (a worker's exit and the clients' going can come together), so none
+    is left a zombie. Ctrl-C in a terminal reaches the server too; it ignores
+    it (as Python's fork server does), and the workers it forks get the
+    handler back."""
     code = 0
     try:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         prepare()
+        os.write(ready_w, b"1")
+        os.close(ready_w)
         forkserver.main(listener_fd, alive_r, preload=[])
     except SystemExit:
-        pass
+        _reap_children()
     except BaseException:  # noqa: BLE001  reported; the launching process sees no worker start
         import traceback
 
@@ -128,6 +160,17 @@ def _serve(listener_fd: int, alive_r: int, prepare) -> None:
         code = 1
     finally:
         os._exit(code)  # no interpreter teardown: nothing here is the server's own to clean up
+
+
+def _reap_children(timeout_s: float = 5.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        try:
+            pid, _ = os.waitpid(-1, os.WNOHANG)
+        except ChildProcessError:
+            return  # none left
+        if pid == 0:
+            time.sleep(0.01)  # a child still exiting
 
 
 class _Popen(popen_forkserver.Popen):
