@@ -14,6 +14,7 @@ import pytest
 
 from hydra_plugins.research_launcher import _core as ppl
 from hydra.core.utils import JobReturn, JobStatus
+from tests.conftest import alive_in_group, interrupt, start_as_in_a_terminal, wait_for
 
 APP = '''
 import gc, json, os, sys
@@ -330,23 +331,6 @@ def test_a_fork_server_that_dies_preparing_stops_the_sweep_with_a_clear_error(tm
     assert "cannot prepare" in r.stderr  # the server's own traceback
 
 
-def _alive_in_group(pgid: int) -> list[int]:
-    """Processes of process group ``pgid`` that are not zombies (the init of
-    some containers reaps orphans late)."""
-    alive = []
-    for entry in os.listdir("/proc"):
-        if not entry.isdigit():
-            continue
-        try:
-            with open(f"/proc/{entry}/stat") as f:
-                fields = f.read().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[2]) == pgid and fields[0] != "Z":
-            alive.append(int(entry))
-    return alive
-
-
 def test_ctrl_c_while_the_fork_server_warms_up_leaves_no_process(app):
     """Ctrl-C (SIGINT to the sweep's process group) while the launching
     process waits for the server's warm-up: it exits, no job ran and nothing
@@ -356,27 +340,14 @@ def test_ctrl_c_while_the_fork_server_warms_up_leaves_no_process(app):
     (``WarmForkServer.wait_ready``): a Ctrl-C just as a worker was being
     forked left that worker running without a pool, 1 time in 8; that window
     is now milliseconds wide and is not reproduced here."""
-    import signal
-    import time
-
     _, outputs, tmp = app
     (tmp / "warm.py").write_text(WARM)
-    proc = subprocess.Popen([sys.executable, str(tmp / "app.py"), "-m", "hydra/launcher=process_pool",
-                             f"hydra.sweep.dir={tmp / 'sweep'}", "hydra.launcher.n_jobs=2",
-                             "hydra.launcher.warm_up=warm.slow", "x=range(0,4)"],
-                            cwd=tmp, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    try:
-        time.sleep(1.5)  # set up, the configs checked; the server sleeps in its warm-up for 3 s
-        os.killpg(proc.pid, signal.SIGINT)
-        proc.wait(timeout=30)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
+    proc = start_as_in_a_terminal([sys.executable, str(tmp / "app.py"), "-m", "hydra/launcher=process_pool",
+                                   f"hydra.sweep.dir={tmp / 'sweep'}", "hydra.launcher.n_jobs=2",
+                                   "hydra.launcher.warm_up=warm.slow", "x=range(0,4)"],
+                                  cwd=tmp, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    # the sweep's directory appears after the setup (the server sleeps 3 s in its warm-up)
+    interrupt(proc, lambda: (tmp / "sweep" / "multirun.yaml").exists(), timeout_s=30)
     assert proc.returncode != 0
-    deadline = time.monotonic() + 10
-    while _alive_in_group(proc.pid) and time.monotonic() < deadline:
-        time.sleep(0.1)
-    assert _alive_in_group(proc.pid) == []
+    assert wait_for(lambda: not alive_in_group(proc.pid), timeout=10)
     assert outputs() == {}  # interrupted before any job

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from research.logs import LogError, find_runs, load_run, metrics_from_log
-from tests.conftest import ROOT
+from tests.conftest import ROOT, alive_in_group, interrupt, start_as_in_a_terminal, wait_for
 
 RERUN = shutil.which("rerun", path=str(Path(sys.executable).parent)) or shutil.which("rerun")
 
@@ -36,15 +36,6 @@ def metrics_without_wall_clock(path: Path) -> dict:
 # with the stuck rule switched off and a huge max_time.
 ENDLESS = ["planner=iapf", "sim.stuck_window=1e9", "scenario.max_time=1e5", "sim.max_steps=10000000",
            "log.chunk_steps=500"]
-
-
-def wait_for(predicate, timeout=60.0):
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < timeout:
-        if predicate():
-            return True
-        time.sleep(0.05)
-    return False
 
 
 def test_sigkill_mid_episode_leaves_nothing_that_looks_complete(tmp_path):
@@ -98,43 +89,24 @@ def test_ctrl_c_stops_a_parallel_sweep_and_its_workers_keeping_finished_runs(tmp
     seconds, nothing of the interrupted episode looks complete, the finished
     run stays."""
     sweep = tmp_path / "sweep"
-    proc = subprocess.Popen(
+    proc = start_as_in_a_terminal(
         [sys.executable, "-m", "research.run", "-m", "hydra/launcher=local", "hydra.launcher.n_jobs=2",
          "scenario=gravity_imbalance", "planner=apf,iapf", "sim.stuck_window=1e9", "scenario.max_time=1e5",
          "sim.max_steps=10000000", "log.chunk_steps=500", "scenario.goal.position=[1e4,0.0]",
          f"hydra.sweep.dir={sweep}", "hydra.sweep.subdir=${planner.name}"],
-        cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
-        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),  # not ignored, as in a terminal
+        cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
     )
-    try:
-        assert wait_for(lambda: (sweep / "iapf" / "episode.rrd.partial").exists()
-                        and (sweep / "apf" / "metrics.json").exists())
-        if to == "group":
-            os.killpg(proc.pid, signal.SIGINT)
-        else:
-            proc.send_signal(signal.SIGINT)
-        proc.wait(timeout=40)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
+    interrupt(proc, lambda: (sweep / "iapf" / "episode.rrd.partial").exists()
+              and (sweep / "apf" / "metrics.json").exists(), group=to == "group")
     assert proc.returncode != 0
     # no process of the sweep is left (its workers were in its process group)
-    assert wait_for(lambda: not _group_alive(proc.pid), timeout=10)
+    assert wait_for(lambda: not alive_in_group(proc.pid), timeout=10)
     # nothing of the interrupted episode is left but Hydra's own files: its
     # cleanup removes the partial log (also when the signal lands as the
     # file appears: tests/test_recording.py)
     assert sorted(p.name for p in (sweep / "iapf").iterdir()) == [".hydra", "run.log"]
     assert find_runs(sweep) == [sweep / "apf" / "episode.rrd"]
     assert rrd("verify", str(sweep / "apf" / "episode.rrd")).returncode == 0
-
-
-def _group_alive(pgid: int) -> bool:
-    try:
-        os.killpg(pgid, 0)
-    except ProcessLookupError:
-        return False
-    return True
 
 
 SAME = ["scenario=two_static", "planner=iapf_sa", "seed=3", "scenario.max_time=40"]
