@@ -19,7 +19,9 @@ machine, and prints as markdown (and writes as JSON, atomically):
    do_step updates all N + 1 agents (the way the ORCA numbers we compare
    against were taken). ``targets``: iapf / ORCA at N = 100 and 1000 (<= 1),
    MVVO (vo_mv, iapf_mvvo in MVVO mode) / ORCA at 100 and 1000 (<= 2),
-   cost(10000) / cost(1000) per planner (< 10).
+   cost(10000) / cost(1000) per planner (< 10), from ``growth``: the two
+   sizes timed in pairs of back-to-back rounds of a few ms
+   (``growth_ratios``), since the machine's speed moves over seconds.
 3. ``logging``: the paper's 5.1 episode (two_static) with iapf, iapf_sa and
    iapf_mvvo, fully logged vs not logged (median over repeats, the two interleaved, after one
    warm-up of each): ratio (<= 3) and the logging cost per step [us].
@@ -44,7 +46,8 @@ JSON keys: ``machine``, ``options``, ``step_cost`` (rows: planner, mode, n,
 moving, median_us, q10_us, q90_us, repeats, reset_s, block_medians_us), ``skipped`` (planner,
 reason), ``skipped_cells`` (planner, mode, n, moving, reason: a reset too slow),
 ``orca_reference`` (rows: n, moving, agents, median_us, q10_us, q90_us,
-repeats, block_medians_us), ``targets`` (rows: name, kind, value, limit, comparison, met),
+repeats, block_medians_us), ``growth`` (rows: planner, mode, moving, ratio, q10, q90, rounds,
+calls_small, calls_large, table_ratio; [] without N = 10000), ``targets`` (rows: name, kind, value, limit, comparison, met),
 ``logging`` (rows: planner, steps, unlogged_ms, logged_ms, ratio,
 log_us_per_step), ``sweep`` (jobs, command, repeats, runs: [workers, repeat, seconds,
 cpu_s, cores_used, load_before, mean_job_s, jobs_in_flight, span_s, episodes_per_s], best_s: {"1", "2"},
@@ -100,6 +103,19 @@ KINDS = ("static", "moving")
 # then lands on one block of the cells it meets, not on all their calls, and
 # a ratio of two cells is not decided by which of them it met.
 BLOCKS = 3
+# cost(10000) / cost(1000) is timed apart, in pairs: rounds of a few calls at
+# N = 1000 and a few at N = 10000, back to back (``growth_ratios``). The
+# machine's speed moves in phases of a second or more (on the AMD EPYC VM of
+# 2026-12-19 the same IAPF field over 1000 discs took 11, 13, 18, 22 or 28 us
+# a call, each level for 0.5-10 s): a block of 0.03 s at N = 1000 can fall
+# in a fast phase that a block of 0.2 s at N = 10000 does not, and the ratio
+# of the block medians then measures the phases. A round lasts a few ms, so
+# both of its sides run in the same phase; the ratio is the median over rounds.
+GROWTH_ROUND_US = 1500.0  # [us] timed calls on each side of a round (at least GROWTH_MIN_CALLS)
+GROWTH_MIN_CALLS = 3  # calls per side and round: a median needs a few
+GROWTH_BUDGET_S = 0.4  # [s] of timed calls per planner, mode and kind
+GROWTH_ROUNDS = (15, 200)  # fewest and most rounds
+GROWTH_SIZES = (1000, 10000)
 
 # The perf scene: discs scattered uniformly over a square at a fixed density,
 # so the neighbourhood of the robot looks the same at every N and only the
@@ -311,6 +327,44 @@ def step_cells(sizes, budget_s: float, lo: int, hi: int, seed: int, reset_limit_
     return cells, skipped, skipped_cells
 
 
+def growth_ratios(cells: list, budget_s: float = GROWTH_BUDGET_S, log=print) -> list[dict]:
+    """cost(10000) / cost(1000) of every planner, mode and kind with both
+    cells, timed in pairs (see ``GROWTH_ROUND_US``): each round times k_small
+    calls of the N = 1000 cell and k_large of the N = 10000 cell back to back
+    (alternating which goes first), k about ``GROWTH_ROUND_US`` of calls from
+    the cell's block median; the ratio of the round is the ratio of its two
+    medians, and the row's ``ratio`` the median over rounds (q10, q90 over
+    rounds too). ``table_ratio`` is the ratio of the step table's medians,
+    for comparison. Needs the cells timed (``time_cells``) first."""
+    small_n, large_n = GROWTH_SIZES
+    by = {(c.row["planner"], c.row["mode"], c.row["moving"], c.row["n"]): c for c in cells}
+    out = []
+    for (planner, mode, moving, n), large in by.items():
+        small = by.get((planner, mode, moving, small_n))
+        if n != large_n or small is None:
+            continue
+        us_small, us_large = min(small.block_medians), min(large.block_medians)
+        k_small = max(GROWTH_MIN_CALLS, math.ceil(GROWTH_ROUND_US / us_small))
+        k_large = max(GROWTH_MIN_CALLS, math.ceil(GROWTH_ROUND_US / us_large))
+        lo, hi = GROWTH_ROUNDS
+        rounds = int(min(hi, max(lo, budget_s * 1e6 / (k_small * us_small + k_large * us_large))))
+        ratios = np.empty(rounds)
+        for i in range(rounds):
+            if i % 2:
+                b = float(np.median(large.time_block(k_large)))
+                a = float(np.median(small.time_block(k_small)))
+            else:
+                a = float(np.median(small.time_block(k_small)))
+                b = float(np.median(large.time_block(k_large)))
+            ratios[i] = b / a
+        q10, q50, q90 = np.quantile(ratios, [0.1, 0.5, 0.9])
+        out.append({"planner": planner, "mode": mode, "moving": moving, "ratio": float(q50), "q10": float(q10),
+                    "q90": float(q90), "rounds": rounds, "calls_small": k_small, "calls_large": k_large,
+                    "table_ratio": us_large / us_small})
+    log(f"  growth: {len(out)} pairs of N = {small_n} and {large_n} timed in rounds")
+    return out
+
+
 def profile_step(row: dict, seed: int, calls: int, top: int = 15) -> dict:
     """cProfile of ``calls`` steps of the planner, mode and scene of a
     step_cost row: the ``top`` functions by own time."""
@@ -409,8 +463,9 @@ def target(name: str, kind: str, value: float) -> dict:
     return {"name": name, "kind": kind, "value": float(value), "limit": limit, "comparison": cmp, "met": bool(met)}
 
 
-def step_targets(rows: list, orca: list, sizes) -> list:
-    """The targets of section 2 that the measured sizes allow."""
+def step_targets(rows: list, orca: list, growth: list) -> list:
+    """The targets of section 2 that the measured sizes allow: the ORCA
+    ratios from the step tables' medians, the growth from ``growth_ratios``."""
     cost = {(r["planner"], r["mode"], r["n"], r["moving"]): r["median_us"] for r in rows}
     ref = {(r["n"], r["moving"]): r["median_us"] for r in orca}
     first_mode = {}
@@ -428,16 +483,15 @@ def step_targets(rows: list, orca: list, sizes) -> list:
                 if (planner, mode, n, moving) in cost:
                     label = f"{kind}, N={n}, {planner}" + (" (MVVO mode)" if planner == "iapf_mvvo" else "")
                     out.append(target("MVVO / ORCA", label, cost[planner, mode, n, moving] / ref[n, moving]))
-    if 10000 in sizes and 1000 in sizes:
-        for planner, mode in dict.fromkeys((r["planner"], r["mode"]) for r in rows):
-            for kind in KINDS:
-                moving = kind == "moving"
-                if (planner, mode, 10000, moving) not in cost or (planner, mode, 1000, moving) not in cost:
-                    continue
-                ratio = cost[planner, mode, 10000, moving] / cost[planner, mode, 1000, moving]
-                label = f"{kind}, {planner}" + (f" ({mode} mode)" if planner == "iapf_mvvo" else "")
-                out.append(target("cost(10000) / cost(1000)", label, ratio))
+    for g in growth:
+        label = growth_label(g)
+        out.append(target("cost(10000) / cost(1000)", label, g["ratio"]))
     return out
+
+
+def growth_label(g: dict) -> str:
+    kind = "moving" if g["moving"] else "static"
+    return f"{kind}, {g['planner']}" + (f" ({g['mode']} mode)" if g["planner"] == "iapf_mvvo" else "")
 
 
 # --------------------------------------------------------------------------
@@ -873,6 +927,18 @@ def render(result: dict) -> str:
     else:
         lines += ["", "ORCA reference: pyrvo is not installed, no reference.", ""]
 
+    if result.get("growth"):
+        small_n, large_n = GROWTH_SIZES
+        lines += [f"## Growth: cost(N={large_n}) / cost(N={small_n}), timed in pairs", "",
+                  "| case | ratio: median (q10-q90) over rounds | rounds | calls per round | from the tables |",
+                  "|---|---|---|---|---|"]
+        for g in result["growth"]:
+            lines.append(f"| {growth_label(g)} | {g['ratio']:.2f} ({g['q10']:.2f}-{g['q90']:.2f}) | {g['rounds']} | "
+                         f"{g['calls_small']} + {g['calls_large']} | {g['table_ratio']:.2f} |")
+        lines += ["", f"A round times a few calls at N={small_n}, then a few at N={large_n} (or the other way "
+                      "round), about 1.5 ms each: both in the same phase of the machine's speed, which moves over "
+                      "seconds. The target uses this ratio; from the tables: the ratio of the step tables' medians, "
+                      "whose blocks at the two sizes ran at different times.", ""]
     lines += ["## Targets", "", "| target | case | measured | limit | |", "|---|---|---|---|---|"]
     for t in result["targets"]:
         lines.append(f"| {t['name']} | {t['kind']} | {t['value']:.3g} | {t['comparison']} {t['limit']:g} | "
@@ -1019,13 +1085,14 @@ def main(argv: list[str] | None = None) -> int:
         time_cells(cells + reference, BLOCKS, progress)
         result["step_cost"] = [c.timed_row() for c in cells]
         result["orca_reference"] = [c.timed_row() for c in reference]
+        result["growth"] = growth_ratios(cells, log=progress)
         del cells, reference
         if args.profile:
             slowest = max(result["step_cost"], key=lambda r: r["median_us"])
             progress(f"   profiling {slowest['planner']} ({slowest['mode']}), N={slowest['n']}")
             calls = max(3, min(200, int(2e6 / slowest["median_us"])))
             result["profile"] = profile_step(slowest, args.seed, calls)
-        targets = step_targets(result["step_cost"], result["orca_reference"], sizes)
+        targets = step_targets(result["step_cost"], result["orca_reference"], result["growth"])
         progress("3. logging cost")
         result["logging"] = logging_cost(log_repeats, tmp)
         targets += [target("logged / unlogged episode", r["planner"], r["ratio"]) for r in result["logging"]]

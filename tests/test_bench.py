@@ -37,7 +37,7 @@ def report(tmp_path_factory):
 
 def test_every_section_is_there(report):
     assert {"machine", "options", "step_cost", "skipped", "skipped_cells", "orca_reference", "targets", "logging", "sweep",
-            "long_episode", "compile"} <= set(report)
+            "long_episode", "compile", "growth"} <= set(report)
     m = report["machine"]
     assert {"cpu", "cores", "ram_bytes", "python", "numpy", "rerun", "git_commit"} <= set(m)
     assert positive(m["cores"]) and positive(m["ram_bytes"]) and m["python"] and m["numpy"] and m["rerun"]
@@ -83,6 +83,7 @@ def test_orca_reference_and_targets(report):
             "peak RSS of the long episode [MiB]"} <= names
     if orca:
         assert {"iapf / ORCA", "MVVO / ORCA"} <= names
+    assert report["growth"] == [] and "cost(10000) / cost(1000)" not in names  # quick: N <= 1000
 
 
 def test_the_slowest_step_is_profiled(report):
@@ -163,3 +164,48 @@ def test_cells_are_timed_in_interleaved_blocks_and_keep_the_lowest_block_median(
     ra, rb = a.timed_row(), b.timed_row()
     assert ra["median_us"] == 4.0 and ra["block_medians_us"] == [5.0, 9.0, 4.0] and ra["repeats"] == 12
     assert rb["median_us"] == 2.0 and rb["q90_us"] == 30.0 and rb["q10_us"] == 2.0 and rb["n"] == 2
+
+
+class _PhasedMachine:
+    """A simulated clock whose speed moves in phases, as the VM's does: a
+    call costing ``us`` takes us at full speed (phases of ``fast_s``) and
+    2.5 us in between (phases of ``slow_s``)."""
+
+    def __init__(self, fast_s: float, slow_s: float):
+        self.now_s, self.fast_s, self.slow_s = 0.0, fast_s, slow_s
+
+    def cell(self, planner: str, n: int, us: float):
+        from research.bench import Cell
+
+        def time_block(k: int) -> np.ndarray:
+            out = np.empty(k)
+            for i in range(k):
+                factor = 1.0 if self.now_s % (self.fast_s + self.slow_s) < self.fast_s else 2.5
+                out[i] = us * factor
+                self.now_s += out[i] * 1e-6
+            return out
+
+        return Cell({"planner": planner, "mode": planner, "n": n, "moving": False, "reset_s": 0.0}, time_block, 300)
+
+
+def test_growth_is_timed_in_pairs_that_see_the_same_machine_phase(report):
+    from research.bench import GROWTH_MIN_CALLS, GROWTH_ROUNDS, growth_ratios, render, time_cells
+
+    machine = _PhasedMachine(fast_s=0.005, slow_s=0.05)  # a block at N = 10000 never fits a fast phase
+    # a true ratio of 8 for "lin", 3 for "flat"; "alone" has no N = 10000 cell, so no pair
+    cells = [machine.cell("lin", 1000, 30.0), machine.cell("lin", 10000, 240.0),
+             machine.cell("flat", 1000, 100.0), machine.cell("flat", 10000, 300.0), machine.cell("alone", 1000, 5.0)]
+    time_cells(cells, BLOCKS, log=lambda _: None)
+    growth = growth_ratios(cells, log=lambda _: None)
+    assert [g["planner"] for g in growth] == ["lin", "flat"]
+    lin, flat = growth
+    for g, (small, large), true in zip(growth, [(cells[0], cells[1]), (cells[2], cells[3])], (8.0, 3.0)):
+        # the few rounds across a change of phase are off, the median over rounds is not
+        assert g["ratio"] == pytest.approx(true, rel=1e-12) and g["q10"] <= true <= g["q90"]
+        assert GROWTH_ROUNDS[0] <= g["rounds"] <= GROWTH_ROUNDS[1]
+        assert min(g["calls_small"], g["calls_large"]) >= GROWTH_MIN_CALLS
+        # the step tables' ratio: the blocks at the two sizes ran in different phases
+        assert g["table_ratio"] == pytest.approx(min(large.block_medians) / min(small.block_medians))
+    assert lin["table_ratio"] == pytest.approx(8.0 * 2.5)
+    text = render({**report, "growth": growth})
+    assert "timed in pairs" in text and "| static, lin | 8.00 (" in text
