@@ -483,9 +483,7 @@ def step_targets(rows: list, orca: list, growth: list) -> list:
                 if (planner, mode, n, moving) in cost:
                     label = f"{kind}, N={n}, {planner}" + (" (MVVO mode)" if planner == "iapf_mvvo" else "")
                     out.append(target("MVVO / ORCA", label, cost[planner, mode, n, moving] / ref[n, moving]))
-    for g in growth:
-        label = growth_label(g)
-        out.append(target("cost(10000) / cost(1000)", label, g["ratio"]))
+    out += [target("cost(10000) / cost(1000)", growth_label(g), g["ratio"]) for g in growth]
     return out
 
 

@@ -198,7 +198,6 @@ def test_growth_is_timed_in_pairs_that_see_the_same_machine_phase(report):
     time_cells(cells, BLOCKS, log=lambda _: None)
     growth = growth_ratios(cells, log=lambda _: None)
     assert [g["planner"] for g in growth] == ["lin", "flat"]
-    lin, flat = growth
     for g, (small, large), true in zip(growth, [(cells[0], cells[1]), (cells[2], cells[3])], (8.0, 3.0)):
         # the few rounds across a change of phase are off, the median over rounds is not
         assert g["ratio"] == pytest.approx(true, rel=1e-12) and g["q10"] <= true <= g["q90"]
@@ -206,6 +205,6 @@ def test_growth_is_timed_in_pairs_that_see_the_same_machine_phase(report):
         assert min(g["calls_small"], g["calls_large"]) >= GROWTH_MIN_CALLS
         # the step tables' ratio: the blocks at the two sizes ran in different phases
         assert g["table_ratio"] == pytest.approx(min(large.block_medians) / min(small.block_medians))
-    assert lin["table_ratio"] == pytest.approx(8.0 * 2.5)
+    assert growth[0]["table_ratio"] == pytest.approx(8.0 * 2.5)
     text = render({**report, "growth": growth})
     assert "timed in pairs" in text and "| static, lin | 8.00 (" in text
