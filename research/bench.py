@@ -934,7 +934,7 @@ def render(result: dict) -> str:
             lines.append(f"| {growth_label(g)} | {g['ratio']:.2f} ({g['q10']:.2f}-{g['q90']:.2f}) | {g['rounds']} | "
                          f"{g['calls_small']} + {g['calls_large']} | {g['table_ratio']:.2f} |")
         lines += ["", f"A round times a few calls at N={small_n}, then a few at N={large_n} (or the other way "
-                      "round), about 1.5 ms each: both in the same phase of the machine's speed, which moves over "
+                      f"round), about {GROWTH_ROUND_US / 1000:g} ms each: both in the same phase of the machine's speed, which moves over "
                       "seconds. The target uses this ratio; from the tables: the ratio of the step tables' medians, "
                       "whose blocks at the two sizes ran at different times.", ""]
     lines += ["## Targets", "", "| target | case | measured | limit | |", "|---|---|---|---|---|"]

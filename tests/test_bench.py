@@ -11,7 +11,8 @@ import math
 import numpy as np
 import pytest
 
-from research.bench import BLOCKS, QUICK_SIZES, main, render
+from research.bench import (BLOCKS, GROWTH_MIN_CALLS, GROWTH_ROUNDS, QUICK_SIZES, Cell, growth_ratios, main, render,
+                            time_cells)
 from research.planners import REGISTRY
 
 STEP_KEYS = {"planner", "mode", "n", "moving", "median_us", "q10_us", "q90_us", "repeats", "reset_s", "block_medians_us"}
@@ -145,8 +146,6 @@ def test_cells_are_timed_in_interleaved_blocks_and_keep_the_lowest_block_median(
     cell's 10 calls are split into blocks of ceil(10 / 3) = 4, and its
     median is the lowest block median (a slow block, as under a burst of
     other work, does not raise it); q10 and q90 are over every call."""
-    from research.bench import Cell, time_cells
-
     order = []
 
     def timer(name, per_block):
@@ -175,8 +174,6 @@ class _PhasedMachine:
         self.now_s, self.fast_s, self.slow_s = 0.0, fast_s, slow_s
 
     def cell(self, planner: str, n: int, us: float):
-        from research.bench import Cell
-
         def time_block(k: int) -> np.ndarray:
             out = np.empty(k)
             for i in range(k):
@@ -189,8 +186,6 @@ class _PhasedMachine:
 
 
 def test_growth_is_timed_in_pairs_that_see_the_same_machine_phase(report):
-    from research.bench import GROWTH_MIN_CALLS, GROWTH_ROUNDS, growth_ratios, render, time_cells
-
     machine = _PhasedMachine(fast_s=0.005, slow_s=0.05)  # a block at N = 10000 never fits a fast phase
     # a true ratio of 8 for "lin", 3 for "flat"; "alone" has no N = 10000 cell, so no pair
     cells = [machine.cell("lin", 1000, 30.0), machine.cell("lin", 10000, 240.0),
