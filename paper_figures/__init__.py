@@ -3,7 +3,7 @@
 ``python -m paper_figures [--runs runs] [--out runs/figures]`` regenerates
 every figure as PNG and PDF. Each module draws one figure or one group of
 figures, ``make(runs: sources.Runs) -> list[Made | Skipped]``, and reads the
-.rrd logs through ``research.logs`` (via ``paper_figures.sources``); none
+.rrd logs through ``research.log.reader`` (via ``paper_figures.sources``); none
 imports a planner or runs a simulation (tests/test_figures.py checks the
 imports of every module here).
 

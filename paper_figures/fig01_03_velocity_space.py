@@ -30,7 +30,7 @@ from matplotlib.patches import Circle, Polygon, Rectangle
 
 from paper_figures import style
 from paper_figures.sources import Made, Runs, Skipped, first_event
-from research.logs import RunLog, VOFrame
+from research.log.reader import RunLog, VOFrame
 
 EXPERIMENT = "paper_5_1"
 PLANNER = "iapf_mvvo"

@@ -20,7 +20,7 @@ from matplotlib.axes import Axes
 
 from paper_figures import style
 from paper_figures.sources import Made, Runs, Skipped, outcome_text
-from research.logs import RunLog
+from research.log.reader import RunLog
 
 EXPERIMENT = "paper_5_1"
 PLANNER = "iapf"

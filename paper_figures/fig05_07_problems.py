@@ -28,7 +28,7 @@ from matplotlib.patches import Circle, Rectangle
 
 from paper_figures import style
 from paper_figures.sources import Made, Runs, Skipped, outcome_text
-from research.logs import RunLog
+from research.log.reader import RunLog
 
 KINDS = ("attractive", "repulsive", "total")
 MAGNITUDE = {"attractive": r"$|F_{att}|$", "repulsive": r"$|F_{rep}|$", "total": r"$|F|$"}

@@ -28,7 +28,7 @@ from paper_figures import style
 from paper_figures.sources import (
     Made, Runs, Skipped, moving_obstacles, outcome_text, representative, same_episode,
 )
-from research.logs import RunLog
+from research.log.reader import RunLog
 
 PLANNERS = ("iapf", "iapf_sa", "iapf_mvvo")
 FIGURES = (

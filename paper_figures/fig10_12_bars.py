@@ -4,7 +4,7 @@ distance travelled, for IAPF, IAPF-SA and IAPF-MVVO.
 
 The panels are in the order of the paper's caption (time left, closest
 obstacle in the middle, distance travelled right). The numbers are
-recomputed from the logs (``research.logs.metrics_from_log``), not read
+recomputed from the logs (``research.log.reader.metrics_from_log``), not read
 from metrics.json. A bar is red and hatched where the goal was not reached;
 its time is then the time the run lasted. Over seeds a bar is the mean, its
 error bar the min-max range and the dots the single seeds; a deterministic
@@ -20,7 +20,7 @@ from matplotlib.patches import Patch
 
 from paper_figures import style
 from paper_figures.sources import Made, Runs, Skipped, metrics, same_episode
-from research.logs import RunLog
+from research.log.reader import RunLog
 
 PLANNERS = ("iapf", "iapf_sa", "iapf_mvvo")
 FIGURES = (

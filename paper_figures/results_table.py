@@ -1,6 +1,6 @@
 """``python -m paper_figures.results_table [--runs runs]``: the metrics of the
 paper's two experiments and of the gallery as markdown tables, recomputed
-from the .rrd logs (through ``research.logs``), for docs/results.md.
+from the .rrd logs (through ``research.log.reader``), for docs/results.md.
 
 Over seeds: mean and [min, max]. Ratios compare means of reached runs.
 """

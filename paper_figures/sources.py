@@ -1,4 +1,4 @@
-"""Finding and reading the logs a figure needs, through ``research.logs`` only.
+"""Finding and reading the logs a figure needs, through ``research.log.reader`` only.
 
 A log that is missing or unreadable is never silently dropped: ``Runs``
 returns a note for it ("missing: paper_5_1/iapf_sa (no log)"), the figure
@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from research.logs import LogError, RunLog, find_runs, load_run, metrics_from_log
+from research.log.reader import LogError, RunLog, find_runs, load_run, metrics_from_log
 
 LOG_NAME = "episode.rrd"
 

@@ -3,10 +3,10 @@
 
 Every run directory under SWEEP_DIR (one that holds a ``metrics.json``, an
 ``episode.rrd``, its ``.partial``, or Hydra's ``.hydra/``) is either complete
-(a readable ``metrics.json`` with every key of ``research.metrics.METRIC_KEYS``)
+(a readable ``metrics.json`` with every key of ``research.episode.metrics.METRIC_KEYS``)
 or not; incomplete runs are counted in their group's ``incomplete`` column and
 listed by path with the reason, never dropped silently. Failed jobs recorded
-by the progress callback (``research.progress``) are named with their error.
+by the progress callback (``research.sweep.progress``) are named with their error.
 
 Per (family, planner), over the complete runs:
 - runs, and the rates of each outcome (reached = success, collision,
@@ -44,9 +44,9 @@ from pathlib import Path
 
 import numpy as np
 
-from research.metrics import METRIC_KEYS, write_text_atomic
-from research.progress import read_progress
-from research.simulate import OUTCOMES
+from research.episode.metrics import METRIC_KEYS, write_text_atomic
+from research.sweep.progress import read_progress
+from research.episode.simulate import OUTCOMES
 
 RUN_MARKERS = ("metrics.json", "episode.rrd", "episode.rrd.partial", ".hydra")
 DEFAULT_OUT = "aggregate"

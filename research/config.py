@@ -85,14 +85,14 @@ class ScenarioConfig:
 
 
 # --------------------------------------------------------------------------
-# family group: procedural scenarios (research/families.py)
+# family group: procedural scenarios (research/world/families.py)
 # --------------------------------------------------------------------------
 
 
 @dataclass
 class FamilyConfig:
     """A procedural scenario family, drawn from the run's seed by
-    research.families.generate. One schema for all families; each family
+    research.world.families.generate. One schema for all families; each family
     reads the fields it needs."""
 
     name: str = "random_clutter"  # one of FAMILIES
@@ -112,7 +112,7 @@ class FamilyConfig:
     goal_tolerance: float = 0.1  # [m]
     clearance: float = 0.3  # [m] min free space kept around start and goal
     corridor_width: float = 1.0  # [m] corridor: free width between the wall surfaces
-    # [s] None: 3 * |goal - start| / max_speed + 20 s (research.families.default_max_time).
+    # [s] None: 3 * |goal - start| / max_speed + 20 s (research.world.families.default_max_time).
     max_time: Optional[float] = None
     max_attempts: int = 200  # layouts drawn before InfeasibleFamily
 
@@ -200,8 +200,8 @@ class VOConfig:
     n_speeds: int = 6
     # Which implementation runs the TG and MV decisions and IAPF-MVVO's
     # whole-union tests (time to collision of IAPF's command, goal direction
-    # in the union) and its IAPF field: "numpy" (research.velocity_obstacle,
-    # the reference), "numba" (research.vo_compiled, the same decisions
+    # in the union) and its IAPF field: "numpy" (research.maths.vo_numpy,
+    # the reference), "numba" (research.maths.velocity_obstacles, the same decisions
     # compiled: 30-100x faster per step at N <= 1000; a ConfigError naming
     # `pip install numba` when numba is missing), "auto" (numba when it is
     # installed, else numpy). The logged velocity-space picture is drawn by
@@ -261,7 +261,7 @@ class HybridConfig:
 
 @dataclass
 class DWAConfig:
-    """Dynamic Window Approach, holonomic variant (research/planners/dwa.py)."""
+    """Dynamic Window Approach, holonomic variant (research/planners/baselines/dwa.py)."""
 
     # [s] how long each candidate velocity is held in its rollout: the time
     # it must keep clear of every moving disc to be admissible, and the span
@@ -301,7 +301,7 @@ class DWAConfig:
 
 @dataclass
 class ORCAConfig:
-    """Optimal Reciprocal Collision Avoidance through RVO2 (research/planners/orca.py)."""
+    """Optimal Reciprocal Collision Avoidance through RVO2 (research/planners/baselines/orca.py)."""
 
     # [m] agents (moving discs; every disc with static_obstacles "agents")
     # farther than this are ignored. 5 m: the robot's 0.5 m/s plus an
@@ -369,7 +369,7 @@ class IAPFPlannerConfig(PlannerConfig):
     name: str = "iapf"
     # Which implementation computes the force at the robot (eq. 13/14 + 15)
     # and its command: "numpy" (research.planners.apf, the reference),
-    # "numba" (research.apf_compiled, the same formulas in one compiled call,
+    # "numba" (research.maths.fields_kernel, the same formulas in one compiled call,
     # the one IAPF-MVVO's IAPF mode runs: forces within a few ulps of the
     # reference, a step 2-3x faster at N = 100 and 1.6x or more at 1000; a
     # ConfigError naming `pip install numba` when numba is missing), "auto"
@@ -534,7 +534,7 @@ def _check_positive(value: float | int, name: str) -> None:
 
 def validate_run_config(cfg: RunConfig) -> None:
     """Checks of the non-scenario groups (the scenario is checked by
-    research.scenario.build_scenario, which also expands it)."""
+    research.world.scenario.build_scenario, which also expands it)."""
     _check_finite(cfg.gains, "gains")
     _check_finite(cfg.sim, "sim")
     _check_finite(cfg.planner, "planner")

@@ -20,15 +20,16 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
 from research.config import ConfigError, RunConfig, register_configs, to_run_config, to_yaml
-from research.metrics import episode_metrics, path_bound, write_json_atomic, write_text_atomic
+from research.episode.metrics import episode_metrics, path_bound, write_json_atomic, write_text_atomic
 from research.planners import build_planner
-from research.scenario import build_scenario
-from research.simulate import check_time_step, simulate, step_count
-from research import sweep_compose, sweep_validation
+from research.world.scenario import build_scenario
+from research.episode.simulate import check_time_step, simulate, step_count
+from research.sweep import compose as sweep_compose
+from research.sweep import validation as sweep_validation
 
 # A sweep checks a covering subset of its jobs up front, not every job (see
-# research/sweep_validation.py), and a job's config is composed from the
-# merge of its group choices kept in the process (research/sweep_compose.py):
+# research/sweep/validation.py), and a job's config is composed from the
+# merge of its group choices kept in the process (research/sweep/compose.py):
 # 0.09 s of composing a job becomes 0.01 s.
 sweep_validation.install()
 sweep_compose.install()
@@ -53,7 +54,7 @@ def run(cfg: RunConfig, out_dir: Path, config_yaml: str) -> dict:
     return the metrics. Nothing is written that looks like a result unless the
     episode finished: files are written under temporary names and renamed."""
     if cfg.family is not None:
-        from research.families import generate
+        from research.world.families import generate
 
         scenario_cfg = generate(cfg.family, cfg.seed)
     else:
@@ -75,7 +76,7 @@ def run(cfg: RunConfig, out_dir: Path, config_yaml: str) -> dict:
     recorder = None
     try:
         if cfg.log.enabled:
-            from research.recording import Recorder
+            from research.log.writer import Recorder
 
             # inside the try: an interrupt right after the log file appears
             # still removes it (the Recorder cleans up if it is interrupted
@@ -106,14 +107,14 @@ def run(cfg: RunConfig, out_dir: Path, config_yaml: str) -> dict:
 
 def warm_up() -> None:
     """Load what a job would otherwise load in its first episode: rerun
-    (``research.recording``) and the numba-compiled planner code from its
+    (``research.log.writer``) and the numba-compiled planner code from its
     on-disk cache (compiled on a fresh checkout). ``hydra/launcher=local``
     names it as the launcher's ``warm_up``: each worker runs it as it
     starts, while the launching process still checks the sweep's configs."""
-    import research.recording  # noqa: F401  (imports rerun)
+    import research.log.writer  # noqa: F401  (imports rerun)
 
     try:
-        from research import apf_compiled
+        from research.maths import fields_kernel as apf_compiled
     except ImportError:  # no numba: every planner runs on numpy
         return
     apf_compiled.warm_up()

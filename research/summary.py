@@ -1,7 +1,7 @@
 """``python -m research.summary DIR``: outcome counts per planner and
 scenario (families pooled over seeds) of every run log under DIR, and every
 collision with its step and reason. Reads the .rrd logs only
-(``research.logs.load_runs``); broken or unfinished runs are named, not dropped
+(``research.log.reader.load_runs``); broken or unfinished runs are named, not dropped
 silently.
 """
 
@@ -14,8 +14,8 @@ from collections import Counter, defaultdict
 from pathlib import Path
 
 from research.aggregate import family_of
-from research.logs import load_runs, metrics_from_log
-from research.simulate import OUTCOMES
+from research.log.reader import load_runs, metrics_from_log
+from research.episode.simulate import OUTCOMES
 
 
 def summarise(root: Path) -> tuple[str, list[str], int]:

@@ -4,7 +4,7 @@ The paper tunes its gains by hand on two pictures (section 5). Here a planner's
 gains are searched by Optuna's TPE sampler (Bergstra et al., "Algorithms for
 Hyper-Parameter Optimization", NeurIPS 2011; Akiba et al., "Optuna", KDD 2019)
 through ``hydra-optuna-sweeper``, on scenes drawn from a procedural family
-(research/families.py), and the best gains are then set against the default
+(research/world/families.py), and the best gains are then set against the default
 ones on seeds the search never saw.
 
     python -m research.tune -m experiment=tune_iapf_mvvo      # sweep + report
@@ -63,7 +63,7 @@ from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf, open_dict, read_write
 
 from research.config import ConfigError, RunConfig, ScenarioConfig, register_configs, to_run_config
-from research.metrics import write_json_atomic, write_text_atomic
+from research.episode.metrics import write_json_atomic, write_text_atomic
 from research.run import run
 
 log = logging.getLogger(__name__)
@@ -204,7 +204,7 @@ def evaluate(cfg: TuneRunConfig, seeds: list[int], out_dir: Path) -> list[dict]:
     ``out_dir/seed_<s>/`` (config.yaml, metrics.json), and return one record
     per episode: seed, outcome, time_to_goal [s], straight_line_time [s],
     time_ratio (None unless reached), cost, min_clearance [m]."""
-    from research.families import generate
+    from research.world.families import generate
 
     records = []
     for seed in seeds:

@@ -14,7 +14,7 @@ defaults:
 hydra:
   callbacks:
     progress:
-      _target_: research.progress.SweepProgress
+      _target_: research.sweep.progress.SweepProgress
   sweep:
     dir: runs/benchmark
     subdir: ${family.name}/${planner.name}/seed_${seed}

@@ -138,11 +138,11 @@ def _started() -> int:
 
 def shared_merge(hydra_context, config, overrides: Sequence[str]) -> Optional[tuple]:
     """What the launching process can give a job's composition: the merge
-    of its config groups that research.sweep_compose keeps here (the
+    of its config groups that research.sweep.compose keeps here (the
     sweeper's check made it), when that composition is installed."""
     import sys
 
-    compose = sys.modules.get("research.sweep_compose")
+    compose = sys.modules.get("research.sweep.compose")
     if compose is None or not compose.installed():
         return None
     try:
@@ -161,7 +161,7 @@ def execute_job(idx: int, overrides: Sequence[str], shared: Optional[tuple] = No
     assert _STATE is not None, "the worker was not initialised"
     hydra_context, config, task_function = _STATE
     if shared is not None:
-        from research import sweep_compose
+        from research.sweep import compose as sweep_compose
 
         sweep_compose.adopt(shared)
     if not _IN_WORKER:

@@ -20,7 +20,7 @@ Here each worker receives that state once, when it starts:
   importable by name).
 
 A job then travels as its number and its override strings (and the merge of
-its config groups when research/sweep_compose.py made it in the launching
+its config groups when research/sweep/compose.py made it in the launching
 process: the workers start before the sweeper's check makes it), and comes
 back as Hydra's ``JobReturn``. Everything a job does in between is
 Hydra's: the same ``load_sweep_config`` and ``run_job`` as the joblib
@@ -173,10 +173,10 @@ class ProcessPoolLauncher(Launcher):
 
 def _sweep_size(config: DictConfig) -> Optional[int]:
     """The jobs the sweep will launch, when it can be told from its config
-    (research.progress.sweep_size: the basic sweeper's grid, Optuna's
+    (research.sweep.progress.sweep_size: the basic sweeper's grid, Optuna's
     n_trials), so a sweep of fewer jobs than cores starts fewer workers."""
     try:
-        from research.progress import sweep_size
+        from research.sweep.progress import sweep_size
     except ImportError:
         return None
     return sweep_size(config)

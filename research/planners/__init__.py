@@ -13,13 +13,13 @@ from research.config import (
     APFPlannerConfig, DWAPlannerConfig, GainsConfig, IAPFMVVOPlannerConfig, IAPFPlannerConfig,
     IAPFSAPlannerConfig, ORCAPlannerConfig, PlannerConfig, VOPlannerConfig,
 )
-from research.planners.annealing import IAPFSA
+from research.planners.iapf_sa import IAPFSA
 from research.planners.apf import APF, IAPF
 from research.planners.base import Planner
-from research.planners.dwa import DWA
-from research.planners.hybrid import IAPFMVVO
-from research.planners.orca import build_orca
-from research.planners.velocity_obstacle import VOPlanner
+from research.planners.baselines.dwa import DWA
+from research.planners.iapf_mvvo import IAPFMVVO
+from research.planners.baselines.orca import build_orca
+from research.planners.vo import VOPlanner
 
 Builder = Callable[[PlannerConfig, GainsConfig], Planner]
 

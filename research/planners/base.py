@@ -10,7 +10,7 @@ by the planner: the simulation loop hands them to a logging sink if it has one.
 The only mutable objects a planner may hold in its state are the run's seeded
 ``np.random.Generator`` (stochastic planners draw from it and nothing else)
 and a workspace every input of which is overwritten from the observation at
-each step (``orca`` keeps its RVO2 simulator so; see research/planners/orca.py),
+each step (``orca`` keeps its RVO2 simulator so; see research/planners/baselines/orca.py),
 so that a step is still a function of the observation and the state.
 """
 

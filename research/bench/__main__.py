@@ -1,0 +1,5 @@
+import sys
+
+from research.bench.benchmark import main
+
+sys.exit(main())

@@ -1,0 +1,517 @@
+"""The only .rrd reader: an episode.rrd -> ``RunLog`` of numpy arrays.
+
+Reads the chunks of a file written by ``research.log.writer.Recorder`` with
+``rerun.chunk.RrdReader(path).stream()``. Chunks are not globally sorted,
+and one entity's data may be split over several chunks: every component is
+gathered over all its chunks and sorted by step. Entity paths and component
+names come from ``research.log.writer``; the schema is described there.
+
+Figure scripts read runs through this module only.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+from rerun.chunk import RrdReader
+
+from research.log import writer as R
+from research.episode.metrics import compute_metrics
+
+
+class LogError(Exception):
+    """An .rrd file that cannot be read as a complete run."""
+
+    def __init__(self, path: Path | str, reason: str) -> None:
+        super().__init__(f"{path}: {reason}")
+        self.path = Path(path)
+        self.reason = reason
+
+
+@dataclass(frozen=True)
+class VOFrame:
+    """The velocity-space picture of one VO step, as logged [m/s].
+
+    cones (M, 4, 2): closed outlines apex, apex + L left, apex + L right, apex
+    with L = recording.CONE_LENGTH * max_speed (float32 precision); rav (R, 2);
+    wedge (P, 2): the MV wedge outline; chosen (2,); fallback: as in
+    ``VODiagnostics``."""
+
+    cones: np.ndarray
+    rav: np.ndarray
+    wedge: np.ndarray
+    chosen: np.ndarray
+    fallback: str
+
+
+@dataclass(frozen=True)
+class SAFrame:
+    """One Simulated Annealing step: temperature, cost, candidate (2,) [m]
+    (NaN when none was drawn), accepted, waypoint (2,) [m]."""
+
+    temperature: float
+    cost: float
+    candidate: np.ndarray
+    accepted: bool
+    waypoint: np.ndarray
+
+
+@dataclass(frozen=True)
+class RunLog:
+    """One logged episode of K control steps, frames 0..K.
+
+    Exact (float64, equal to the live episode): steps (K+1,) int, times (K+1,)
+    [s], positions and velocities (K+1, 2), clearance (K+1,) [m] (inf where the
+    scenario has no obstacles), distance_to_goal (K+1,), mode_index (K+1,) int,
+    goal (2,), obstacle_radii (N,), robot_radius, goal_tolerance, dt, and every
+    series. float32 precision (drawn geometry): obstacle_positions (K+1, N, 2),
+    forces, command, vo, sa points.
+
+    series: path -> (steps (S,), values (S,)) for every ``series/...`` entity.
+    forces: "attractive" | "repulsive" | "total" -> (steps (M,), origins (M, 2),
+    vectors (M, 2)) at the decision frames that had forces. command: (steps,
+    vectors). vo, sa: step -> frame, at the steps where the planner returned
+    them. events: (step, "from -> to: reason") in step order.
+    """
+
+    path: Path
+    recording_id: str
+    planner: str
+    scenario: str
+    seed: int
+    dt: float
+    modes: tuple[str, ...]
+    outcome: str
+    steps: np.ndarray
+    times: np.ndarray
+    positions: np.ndarray
+    velocities: np.ndarray
+    clearance: np.ndarray
+    distance_to_goal: np.ndarray
+    mode_index: np.ndarray
+    robot_radius: float
+    obstacle_positions: np.ndarray
+    obstacle_radii: np.ndarray
+    obstacle_from_wall: np.ndarray
+    goal: np.ndarray
+    goal_tolerance: float
+    series: dict[str, tuple[np.ndarray, np.ndarray]]
+    forces: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
+    command: tuple[np.ndarray, np.ndarray]
+    vo: dict[int, VOFrame]
+    sa: dict[int, SAFrame]
+    events: list[tuple[int, str]]
+    properties: dict[str, str | int | float]
+    config_yaml: str
+    collisions: list[tuple[int, str]] = ()  # (step, "collision with obstacle i ...") from events/collision
+    scenario_yaml: str | None = None  # run/scenario: the scenario as simulated
+
+    @property
+    def n_steps(self) -> int:
+        """K, the number of control steps."""
+        return int(self.steps.shape[0] - 1)
+
+
+# --------------------------------------------------------------------------
+# chunks -> per-entity, per-component columns
+# --------------------------------------------------------------------------
+
+
+class _Store:
+    """Every component of every entity: static values, and temporal columns
+    sorted by step."""
+
+    def __init__(self) -> None:
+        self.static: dict[str, dict[str, pa.Array]] = {}
+        self._parts: dict[str, dict[str, list[tuple[np.ndarray, pa.Array]]]] = {}
+        self._sorted: dict[tuple[str, str], tuple[np.ndarray, pa.Array]] = {}
+
+    def add(self, chunk) -> None:
+        entity = chunk.entity_path.lstrip("/")
+        batch = chunk.to_record_batch()
+        timelines = set(chunk.timeline_names)
+        components = [n for n in batch.schema.names if n not in timelines and not n.startswith("rerun.controls")]
+        if chunk.is_static:
+            for name in components:
+                column = batch.column(name)
+                if len(column) and column[len(column) - 1].is_valid:
+                    self.static.setdefault(entity, {})[name] = column[len(column) - 1].values
+            return
+        if R.STEP not in timelines:
+            return
+        steps = batch.column(R.STEP).to_numpy(zero_copy_only=False).astype(np.int64)
+        for name in components:
+            column = batch.column(name)
+            keep = ~np.asarray(column.is_null().to_numpy(zero_copy_only=False), dtype=bool)
+            if not keep.all():
+                column = column.filter(pa.array(keep))
+                steps_kept = steps[keep]
+            else:
+                steps_kept = steps
+            self._parts.setdefault(entity, {}).setdefault(name, []).append((steps_kept, column))
+
+    def entities(self) -> set[str]:
+        return set(self._parts) | set(self.static)
+
+    def temporal(self, entity: str, component: str) -> tuple[np.ndarray, pa.Array] | None:
+        """(steps (S,), list array (S,)) sorted by step, or None if never logged."""
+        key = (entity, component)
+        if key not in self._sorted:
+            parts = self._parts.get(entity, {}).get(component)
+            if not parts:
+                return None
+            steps = np.concatenate([s for s, _ in parts])
+            column = pa.concat_arrays([c.combine_chunks() if isinstance(c, pa.ChunkedArray) else c for _, c in parts])
+            order = np.argsort(steps, kind="stable")
+            self._sorted[key] = steps[order], column.take(pa.array(order))
+        return self._sorted[key]
+
+
+def _flat(values: pa.Array, width: int | None = 2) -> np.ndarray:
+    """The flattened instances of a list column as float64, (n, width)."""
+    flat = values.flatten() if isinstance(values, (pa.ListArray, pa.LargeListArray)) else values
+    if pa.types.is_fixed_size_list(flat.type):  # vec2 -> its coordinates
+        flat = flat.flatten()
+    arr = flat.to_numpy(zero_copy_only=False).astype(np.float64)
+    return arr if width is None else arr.reshape(-1, width)
+
+
+def _lengths(column: pa.Array) -> np.ndarray:
+    return column.value_lengths().to_numpy(zero_copy_only=False).astype(np.int64)
+
+
+def _ragged(store: _Store, entity: str, component: str, width: int = 2):
+    """(steps, lengths, flat instances (sum lengths, width)) or None."""
+    found = store.temporal(entity, component)
+    if found is None:
+        return None
+    steps, column = found
+    return steps, _lengths(column), _flat(column, width)
+
+
+def _strips(store: _Store, entity: str) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]] | None:
+    """(steps, strips per row, list of (P, 2) strips in row order) or None."""
+    found = store.temporal(entity, "LineStrips2D:strips")
+    if found is None:
+        return None
+    steps, column = found
+    per_row = _lengths(column)
+    strips = column.flatten()  # list<list<vec2>> -> list<vec2>
+    points = _lengths(strips)
+    flat = _flat(strips)
+    bounds = np.concatenate([[0], np.cumsum(points)])
+    return steps, per_row, [flat[bounds[i] : bounds[i + 1]] for i in range(len(points))]
+
+
+def _scalar_series(store: _Store, entity: str) -> tuple[np.ndarray, np.ndarray] | None:
+    found = store.temporal(entity, "Scalars:scalars")
+    if found is None:
+        return None
+    steps, column = found
+    return steps, _flat(column, None)
+
+
+def _static_value(store: _Store, entity: str, component: str):
+    values = store.static.get(entity, {}).get(component)
+    if values is None or len(values) == 0:
+        return None
+    return values[0].as_py()
+
+
+def _static_values(store: _Store, entity: str) -> dict:
+    return {name: values[0].as_py() for name, values in store.static.get(entity, {}).items() if len(values)}
+
+
+def _readonly(*arrays: np.ndarray) -> None:
+    for a in arrays:
+        a.flags.writeable = False
+
+
+def _require(value, path: Path, what: str):
+    if value is None:
+        raise LogError(path, f"{what} is missing (not written by research.log.writer, or written by an older version)")
+    return value
+
+
+# --------------------------------------------------------------------------
+# reading a run
+# --------------------------------------------------------------------------
+
+
+def _open(path: Path):
+    """The chunks of the first recording in ``path``; LogError when the file
+    is missing, not an .rrd, truncated or has no footer (an unfinished run)."""
+    if not path.is_file():
+        raise LogError(path, "no such file")
+    try:
+        with warnings.catch_warnings():
+            # the no-footer warning: reported below as a LogError instead
+            warnings.simplefilter("ignore")
+            reader = RrdReader(path)
+        recordings = reader.recordings()
+    except (RuntimeError, ValueError, OSError) as e:
+        raise LogError(path, f"unreadable: {e}") from e
+    if not recordings:
+        raise LogError(path, "the file holds no recording")
+    try:
+        reader.store(store=recordings[0])  # needs the footer's manifest
+    except (RuntimeError, ValueError) as e:
+        raise LogError(path, f"incomplete, no footer (the run did not finish): {e}") from e
+    try:
+        chunks = list(reader.stream(store=recordings[0]))
+    except (RuntimeError, ValueError, OSError) as e:
+        raise LogError(path, f"unreadable: {e}") from e
+    return recordings[0], chunks
+
+
+def load_run(path: Path | str) -> RunLog:
+    """Read one episode.rrd. Raises LogError if it is incomplete or unreadable."""
+    path = Path(path)
+    entry, chunks = _open(path)
+    store = _Store()
+    for chunk in chunks:
+        store.add(chunk)
+
+    result = _static_values(store, R.RESULT)
+    if "outcome" not in result:
+        raise LogError(path, f"no {R.RESULT}: the run was not closed")
+    properties = _static_values(store, R.PROPERTIES)
+    config_yaml = _require(_static_value(store, R.CONFIG, "TextDocument:text"), path, R.CONFIG)
+    modes = tuple(m for m in str(_require(properties.get("modes"), path, "property 'modes'")).split(",") if m)
+    n_steps = int(result["steps"])
+
+    # the robot: exact time, position, velocity per frame
+    robot = store.temporal(R.ROBOT, R.EXACT_POSITION)
+    steps, _ = _require(robot, path, f"{R.ROBOT}:{R.EXACT_POSITION}")
+    if not np.array_equal(steps, np.arange(n_steps + 1)):
+        raise LogError(path, f"{R.ROBOT} has frames {steps[:3]}..{steps[-3:]}, expected 0..{n_steps} once each")
+    positions = _flat(robot[1])
+    velocities = _flat(_require(store.temporal(R.ROBOT, R.EXACT_VELOCITY), path, R.EXACT_VELOCITY)[1])
+    times = _flat(_require(store.temporal(R.ROBOT, R.EXACT_TIME), path, R.EXACT_TIME)[1], None)
+
+    def per_frame(entity: str, fill: float) -> np.ndarray:
+        out = np.full(n_steps + 1, fill)
+        found = _scalar_series(store, entity)
+        if found is not None:
+            out[found[0]] = found[1]
+        return out
+
+    series = {}
+    for entity in sorted(store.entities()):
+        if entity.startswith("series/"):
+            found = _scalar_series(store, entity)
+            if found is not None:
+                series[entity] = found
+    clearance = per_frame(R.SERIES_CLEARANCE, math.inf)  # not logged: no obstacles, inf
+    distance = per_frame(R.SERIES_DISTANCE, math.nan)
+    mode_index = per_frame(R.SERIES_MODE, math.nan)
+    if np.isnan(mode_index).any() or np.isnan(distance).any():
+        raise LogError(path, f"{R.SERIES_MODE} or {R.SERIES_DISTANCE} misses frames")
+    mode_index = mode_index.astype(np.int64)
+
+    # obstacles
+    radii = store.static.get(R.OBSTACLES, {}).get(R.EXACT_RADIUS)
+    radii = np.zeros(0) if radii is None else radii.to_numpy(zero_copy_only=False).astype(np.float64)
+    from_wall = store.static.get(R.OBSTACLES, {}).get(R.FROM_WALL)
+    from_wall = np.zeros(0, bool) if from_wall is None else np.asarray(from_wall.to_pylist(), dtype=bool)
+    n_obs = radii.shape[0]
+    found = _ragged(store, R.OBSTACLES, "Points2D:positions")
+    if found is None:
+        raise LogError(path, f"{R.OBSTACLES} has no positions")
+    obs_steps, obs_lengths, obs_flat = found
+    if not np.array_equal(obs_steps, steps) or np.any(obs_lengths != n_obs):
+        raise LogError(path, f"{R.OBSTACLES} must have {n_obs} points at each of frames 0..{n_steps}")
+    obstacle_positions = obs_flat.reshape(n_steps + 1, n_obs, 2)
+
+    goal = _flat(_require(store.static.get(R.GOAL, {}).get(R.EXACT_POSITION), path, f"{R.GOAL}:{R.EXACT_POSITION}"))[0]
+
+    # decisions
+    def present(entity: str, component: str):
+        """(steps, lengths, flat) restricted to rows with instances."""
+        found = _ragged(store, entity, component)
+        if found is None:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 2))
+        s, lengths, flat = found
+        return s[lengths > 0], lengths[lengths > 0], flat
+
+    forces = {}
+    for name, entity in R.FORCES.items():
+        s, _, origins = present(entity, "Arrows2D:origins")
+        _, _, vectors = present(entity, "Arrows2D:vectors")
+        forces[name] = (s, origins, vectors)
+    s, _, vectors = present(R.COMMAND, "Arrows2D:vectors")
+    command = (s, vectors)
+
+    vo = _vo_frames(store)
+    sa = _sa_frames(store)
+
+    def texts(entity: str) -> list[tuple[int, str]]:
+        found = store.temporal(entity, "TextLog:text")
+        if found is None:
+            return []
+        return [(int(step), t) for step, ts in zip(found[0], found[1].to_pylist()) for t in ts]
+
+    events = texts(R.EVENTS)
+    collisions = texts(R.COLLISIONS)
+
+    _readonly(steps, times, positions, velocities, clearance, distance, mode_index)
+    _readonly(obstacle_positions, radii, from_wall, goal)
+    return RunLog(
+        path=path,
+        recording_id=entry.recording_id,
+        planner=str(result["planner"]),
+        scenario=str(result["scenario"]),
+        seed=int(result["seed"]),
+        dt=float(result["dt"]),
+        modes=modes,
+        outcome=str(result["outcome"]),
+        steps=steps,
+        times=times,
+        positions=positions,
+        velocities=velocities,
+        clearance=clearance,
+        distance_to_goal=distance,
+        mode_index=mode_index,
+        robot_radius=float(_require(properties.get("robot_radius"), path, "property 'robot_radius'")),
+        obstacle_positions=obstacle_positions,
+        obstacle_radii=radii,
+        obstacle_from_wall=from_wall,
+        goal=goal,
+        goal_tolerance=float(_require(properties.get("goal_tolerance"), path, "property 'goal_tolerance'")),
+        series=series,
+        forces=forces,
+        command=command,
+        vo=vo,
+        sa=sa,
+        events=events,
+        properties=properties,
+        config_yaml=config_yaml,
+        collisions=collisions,
+        scenario_yaml=_static_value(store, R.SCENARIO, "TextDocument:text"),
+    )
+
+
+def _rows(found) -> dict[int, np.ndarray]:
+    """step -> block of instances, for rows with instances."""
+    if found is None:
+        return {}
+    steps, lengths, flat = found
+    bounds = np.concatenate([[0], np.cumsum(lengths)])
+    return {int(s): flat[bounds[i] : bounds[i + 1]] for i, s in enumerate(steps) if lengths[i] > 0}
+
+
+def _vo_frames(store: _Store) -> dict[int, VOFrame]:
+    chosen = _rows(_ragged(store, R.VO_CHOSEN, "Arrows2D:vectors"))
+    if not chosen:
+        return {}
+    fallback_col = store.temporal(R.VO_CHOSEN, R.FALLBACK)
+    fallback = {}
+    if fallback_col is not None:
+        for s, values in zip(fallback_col[0], fallback_col[1].to_pylist()):
+            if values:
+                fallback[int(s)] = values[0]
+    rav = _rows(_ragged(store, R.VO_RAV, "Points2D:positions"))
+
+    def strips_by_step(entity: str) -> dict[int, list[np.ndarray]]:
+        found = _strips(store, entity)
+        if found is None:
+            return {}
+        steps, per_row, strips = found
+        bounds = np.concatenate([[0], np.cumsum(per_row)])
+        return {int(s): strips[bounds[i] : bounds[i + 1]] for i, s in enumerate(steps) if per_row[i] > 0}
+
+    cones = strips_by_step(R.VO_CONES)
+    wedges = strips_by_step(R.VO_WEDGE)
+    frames = {}
+    for step, c in chosen.items():
+        cone = cones.get(step, [])
+        frames[step] = VOFrame(
+            cones=np.array(cone).reshape(len(cone), 4, 2),
+            rav=rav.get(step, np.zeros((0, 2))),
+            wedge=wedges[step][0] if step in wedges else np.zeros((0, 2)),
+            chosen=c[0],
+            fallback=fallback.get(step, ""),
+        )
+    return frames
+
+
+def _sa_frames(store: _Store) -> dict[int, SAFrame]:
+    waypoint = _rows(_ragged(store, R.SA_WAYPOINT, "Points2D:positions"))
+    if not waypoint:
+        return {}
+    candidate = _rows(_ragged(store, R.SA_CANDIDATE, "Points2D:positions"))
+
+    def by_step(entity: str) -> dict[int, float]:
+        found = _scalar_series(store, entity)
+        return {} if found is None else {int(s): float(v) for s, v in zip(*found)}
+
+    temperature = by_step(R.SERIES_SA_TEMPERATURE)
+    cost = by_step(R.SERIES_SA_COST)
+    accepted = by_step(R.SERIES_SA_ACCEPTED)
+    return {
+        step: SAFrame(
+            temperature=temperature.get(step, math.nan),
+            cost=cost.get(step, math.nan),
+            candidate=candidate[step][0] if step in candidate else np.full(2, math.nan),
+            accepted=accepted.get(step, 0.0) == 1.0,
+            waypoint=wp[0],
+        )
+        for step, wp in waypoint.items()
+    }
+
+
+def metrics_from_log(run: RunLog) -> dict:
+    """The metrics of a logged run; equal to metrics.json except
+    step_compute_us (wall clock, not logged), which is None."""
+    return compute_metrics(
+        planner=run.planner,
+        scenario=run.scenario,
+        seed=run.seed,
+        outcome=run.outcome,
+        dt=run.dt,
+        positions=run.positions,
+        clearance=run.clearance,
+        mode_index=run.mode_index,
+        modes=run.modes,
+        compute_us=None,
+        **_bound(run.properties),
+    )
+
+
+def _bound(properties: dict) -> dict:
+    """compute_metrics' bound arguments from a log's run properties (logs
+    written before the bound existed have none: no ratios)."""
+    length = properties.get("optimal_path_length")
+    if length is None or (isinstance(length, float) and math.isnan(length)):
+        return {"bound_length": None, "bound_kind": "none", "max_speed": properties.get("max_speed")}
+    return {
+        "bound_length": float(length),
+        "bound_kind": str(properties.get("optimal_path_kind", "none")),
+        "max_speed": float(properties["max_speed"]),
+    }
+
+
+def find_runs(root: Path | str, filename: str = "episode.rrd") -> list[Path]:
+    """Every finished run log under ``root``, sorted (partial files, named
+    ``<filename>.partial``, are not matched)."""
+    return sorted(p for p in Path(root).rglob(filename) if p.is_file())
+
+
+def load_runs(root: Path | str, filename: str = "episode.rrd") -> list[RunLog]:
+    """Every readable run under ``root``. An unreadable log (LogError) and an
+    unfinished run (only a ``.partial`` log) are skipped with a warning that
+    names them, never silently."""
+    runs = []
+    for path in find_runs(root, filename):
+        try:
+            runs.append(load_run(path))
+        except LogError as err:
+            warnings.warn(f"skipping unreadable run log {path}: {err.reason}", stacklevel=2)
+    for partial in sorted(Path(root).rglob(filename + ".partial")):
+        warnings.warn(f"skipping unfinished run {partial.parent} (only {partial.name})", stacklevel=2)
+    return runs

@@ -1,0 +1,213 @@
+"""Outputs are complete or clearly absent; the same config and seed give the
+same metrics and the same log, across processes and across the joblib launcher."""
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from research.log.reader import LogError, find_runs, load_run, metrics_from_log
+from tests.conftest import ROOT, alive_in_group, interrupt, start_as_in_a_terminal, wait_for
+
+RERUN = shutil.which("rerun", path=str(Path(sys.executable).parent)) or shutil.which("rerun")
+
+
+def cli(*args, **kw):
+    return subprocess.run([sys.executable, "-m", "research.run", *args], cwd=ROOT, capture_output=True, text=True, **kw)
+
+
+def rrd(*args):
+    return subprocess.run([RERUN, "rrd", *args], capture_output=True, text=True)
+
+
+def metrics_without_wall_clock(path: Path) -> dict:
+    m = json.loads(path.read_text())
+    m.pop("step_compute_us")
+    return m
+
+
+# An episode that never ends by itself: IAPF parked in the 5.1 local minimum
+# with the stuck rule switched off and a huge max_time.
+ENDLESS = ["planner=iapf", "sim.stuck_window=1e9", "scenario.max_time=1e5", "sim.max_steps=10000000",
+           "log.chunk_steps=500"]
+
+
+def test_sigkill_mid_episode_leaves_nothing_that_looks_complete(tmp_path):
+    out = tmp_path / "killed"
+    proc = subprocess.Popen([sys.executable, "-m", "research.run", *ENDLESS, f"output_dir={out}"], cwd=ROOT,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    partial = out / "episode.rrd.partial"
+    try:
+        # mid-episode: chunks have been written to the partial log
+        assert wait_for(lambda: partial.exists() and partial.stat().st_size > 50_000)
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    assert not (out / "episode.rrd").exists()
+    assert not (out / "metrics.json").exists() and not (out / "config.yaml").exists()
+    assert find_runs(tmp_path) == []  # the reader's listing skips it
+    with pytest.raises(LogError):
+        load_run(partial)
+
+
+def test_a_killed_job_leaves_the_other_runs_of_its_sweep_intact(tmp_path):
+    sweep = tmp_path / "sweep"
+    # job 0 (apf on gravity_imbalance) ends in seconds; job 1 never does
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "research.run", "-m", "scenario=gravity_imbalance", "planner=apf,iapf",
+         "sim.stuck_window=1e9", "scenario.max_time=1e5", "sim.max_steps=10000000", "log.chunk_steps=500",
+         "scenario.goal.position=[1e4,0.0]", f"hydra.sweep.dir={sweep}", "hydra.sweep.subdir=${planner.name}"],
+        cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )
+    try:
+        assert wait_for(lambda: (sweep / "iapf" / "episode.rrd.partial").exists())
+        time.sleep(1.0)
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    done = sweep / "apf" / "episode.rrd"
+    assert done.exists() and (sweep / "apf" / "metrics.json").exists()
+    assert rrd("verify", str(done)).returncode == 0
+    run = load_run(done)
+    assert run.outcome == "collision"
+    assert metrics_from_log(run) | {"step_compute_us": None} == json.loads((sweep / "apf" / "metrics.json").read_text()) | {"step_compute_us": None}
+    assert not (sweep / "iapf" / "episode.rrd").exists() and not (sweep / "iapf" / "metrics.json").exists()
+    assert find_runs(sweep) == [done]
+
+
+@pytest.mark.parametrize("to", ["group", "parent"])
+def test_ctrl_c_stops_a_parallel_sweep_and_its_workers_keeping_finished_runs(tmp_path, to):
+    """SIGINT to the sweep's process group (what Ctrl-C sends), or to the
+    launching process alone (which then interrupts its workers): the
+    launching process and research's process-pool workers stop within
+    seconds, nothing of the interrupted episode looks complete, the finished
+    run stays."""
+    sweep = tmp_path / "sweep"
+    proc = start_as_in_a_terminal(
+        [sys.executable, "-m", "research.run", "-m", "hydra/launcher=local", "hydra.launcher.n_jobs=2",
+         "scenario=gravity_imbalance", "planner=apf,iapf", "sim.stuck_window=1e9", "scenario.max_time=1e5",
+         "sim.max_steps=10000000", "log.chunk_steps=500", "scenario.goal.position=[1e4,0.0]",
+         f"hydra.sweep.dir={sweep}", "hydra.sweep.subdir=${planner.name}"],
+        cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )
+    interrupt(proc, lambda: (sweep / "iapf" / "episode.rrd.partial").exists()
+              and (sweep / "apf" / "metrics.json").exists(), group=to == "group")
+    assert proc.returncode != 0
+    # no process of the sweep is left (its workers were in its process group)
+    assert wait_for(lambda: not alive_in_group(proc.pid), timeout=10)
+    # nothing of the interrupted episode is left but Hydra's own files: its
+    # cleanup removes the partial log (also when the signal lands as the
+    # file appears: tests/test_recording.py)
+    assert sorted(p.name for p in (sweep / "iapf").iterdir()) == [".hydra", "run.log"]
+    assert find_runs(sweep) == [sweep / "apf" / "episode.rrd"]
+    assert rrd("verify", str(sweep / "apf" / "episode.rrd")).returncode == 0
+
+
+SAME = ["scenario=two_static", "planner=iapf_sa", "seed=3", "scenario.max_time=40"]
+
+
+def test_same_config_and_seed_give_the_same_metrics_and_log_across_processes(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    for out in (a, b):
+        res = cli(*SAME, f"output_dir={out}")
+        assert res.returncode == 0, res.stderr
+    assert metrics_without_wall_clock(a / "metrics.json") == metrics_without_wall_clock(b / "metrics.json")
+    assert rrd("compare", str(a / "episode.rrd"), str(b / "episode.rrd")).returncode == 0
+    # and a different seed is told apart, so the comparison can fail
+    c = tmp_path / "c"
+    assert cli(*SAME[:-2], "seed=4", "scenario.max_time=40", f"output_dir={c}").returncode == 0
+    assert rrd("compare", str(a / "episode.rrd"), str(c / "episode.rrd")).returncode != 0
+
+
+@pytest.mark.parametrize("launcher", [
+    ["hydra/launcher=joblib"],
+    ["hydra/launcher=local"],  # research's process pool, forked workers
+    ["hydra/launcher=process_pool", "hydra.launcher.start_method=spawn"],
+], ids=["joblib", "process_pool-fork", "process_pool-spawn"])
+def test_parallel_launchers_give_the_same_runs_as_the_basic_launcher(tmp_path, launcher):
+    common = ["-m", "scenario=two_static", "planner=iapf_sa", "seed=3,4", "scenario.max_time=40",
+              "hydra.sweep.subdir=s${seed}"]
+    basic = cli(*common, f"hydra.sweep.dir={tmp_path / 'basic'}")
+    para = cli(*common, *launcher, "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={tmp_path / 'parallel'}")
+    assert basic.returncode == 0, basic.stderr
+    assert para.returncode == 0, para.stderr
+    for seed in (3, 4):
+        x, y = tmp_path / "basic" / f"s{seed}", tmp_path / "parallel" / f"s{seed}"
+        assert metrics_without_wall_clock(x / "metrics.json") == metrics_without_wall_clock(y / "metrics.json")
+        assert rrd("compare", str(x / "episode.rrd"), str(y / "episode.rrd")).returncode == 0
+        # the job's own record of its config is Hydra's, whichever launcher ran it
+        for name in ("config.yaml", "overrides.yaml"):
+            assert (x / ".hydra" / name).read_text() == (y / ".hydra" / name).read_text()
+    # two seeds, two different recordings (unique recording ids)
+    ids = {load_run(p).recording_id for p in find_runs(tmp_path / "parallel")}
+    assert len(ids) == 2
+
+
+def test_sweep_workers_take_the_merges_of_the_launching_process(tmp_path):
+    """The sweeper's check merges each set of group choices in the launching
+    process (research/sweep/compose.py); the workers, started before it,
+    are sent those merges with the jobs and merge nothing themselves."""
+    merges = tmp_path / "merges.txt"
+    script = (
+        "import os, runpy, sys\n"
+        "from research import sweep_compose\n"
+        "real = sweep_compose._merge\n"
+        "def counted(*a):\n"
+        f"    open({str(merges)!r}, 'a').write(f'{{os.getpid()}}\\n')\n"
+        "    return real(*a)\n"
+        "sweep_compose._merge = counted\n"
+        "sys.argv = ['research.run', *sys.argv[1:]]\n"
+        "print('launcher', os.getpid())\n"
+        "runpy.run_module('research.run', run_name='__main__', alter_sys=True)\n"
+    )
+    r = subprocess.run([sys.executable, "-c", script, "-m", "hydra/launcher=local", "hydra.launcher.n_jobs=2",
+                        "planner=iapf,vo_mv", "seed=0,1,2", "scenario.max_time=2", "log.enabled=false",
+                        f"hydra.sweep.dir={tmp_path / 'sweep'}"], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "on 2 worker processes" in r.stdout + r.stderr
+    launcher = int(r.stdout.split("launcher ")[1].split()[0])
+    pids = [int(line) for line in merges.read_text().split()]
+    assert pids == [launcher, launcher]  # one merge per planner, both in the launching process
+    assert len(list((tmp_path / "sweep").glob("*/metrics.json"))) == 6
+
+
+def test_load_runs_skips_broken_and_unfinished_runs_with_a_warning_naming_them(tmp_path):
+    good = tmp_path / "good"
+    assert cli("planner=iapf", "scenario=gravity_imbalance", f"output_dir={good}").returncode == 0
+    broken = tmp_path / "broken" / "episode.rrd"
+    broken.parent.mkdir()
+    broken.write_bytes((good / "episode.rrd").read_bytes()[:5000])  # cut short
+    unfinished = tmp_path / "unfinished" / "episode.rrd.partial"
+    unfinished.parent.mkdir()
+    unfinished.write_bytes(b"")
+    from research.log.reader import load_runs
+
+    with pytest.warns(UserWarning) as caught:
+        runs = load_runs(tmp_path)
+    assert [r.path for r in runs] == [good / "episode.rrd"]
+    text = " ".join(str(w.message) for w in caught)
+    assert str(broken) in text and str(unfinished.parent) in text
+
+
+def test_no_module_starts_a_server_bound_beyond_loopback():
+    """Any server the project starts (a viewer, a catalog server) binds to
+    127.0.0.1: a call that starts one must say host="127.0.0.1"."""
+    import ast
+
+    starters = {"serve_grpc", "serve_web", "serve_web_viewer", "spawn", "Server", "connect_grpc"}
+    offenders = []
+    for path in [*(ROOT / "research").rglob("*.py"), *(ROOT / "paper_figures").rglob("*.py")]:
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Call):
+                name = getattr(node.func, "attr", getattr(node.func, "id", None))
+                if name in starters:
+                    hosts = [k.value for k in node.keywords if k.arg in ("host", "bind")]
+                    if not (hosts and isinstance(hosts[0], ast.Constant) and hosts[0].value == "127.0.0.1"):
+                        offenders.append(f"{path.relative_to(ROOT)}:{node.lineno} {name}")
+    assert offenders == []
