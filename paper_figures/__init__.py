@@ -4,7 +4,7 @@
 every figure as PNG and PDF. Each module draws one figure or one group of
 figures, ``make(runs: sources.Runs) -> list[Made | Skipped]``, and reads the
 .rrd logs through ``research.log.reader`` (via ``paper_figures.sources``); none
-imports a planner or runs a simulation (tests/test_figures.py checks the
+imports a planner or runs a simulation (tests/paper_figures/test_figures.py checks the
 imports of every module here).
 
 | module                    | figures | logs read |

@@ -198,24 +198,6 @@ class VOConfig:
     accept_stop: bool = False
     n_headings: int = 72  # RAV samples logged and used by the max-TTC fallback
     n_speeds: int = 6
-    # Which implementation runs the TG and MV decisions and IAPF-MVVO's
-    # whole-union tests (time to collision of IAPF's command, goal direction
-    # in the union) and its IAPF field: "numpy" (research.maths.vo_numpy,
-    # the reference), "numba" (research.maths.velocity_obstacles, the same decisions
-    # compiled: 30-100x faster per step at N <= 1000; a ConfigError naming
-    # `pip install numba` when numba is missing), "auto" (numba when it is
-    # installed, else numpy). The logged velocity-space picture is drawn by
-    # the same backend.
-    backend: str = "auto"
-
-
-BACKENDS = ("auto", "numba", "numpy")
-
-
-def check_backend(backend: str, key: str) -> None:
-    """``backend`` (the value of the config key ``key``) is one of BACKENDS."""
-    if backend not in BACKENDS:
-        raise ConfigError(f"{key} must be one of {', '.join(BACKENDS)}, got {backend!r}")
 
 
 @dataclass
@@ -367,17 +349,6 @@ class APFPlannerConfig(PlannerConfig):
 @dataclass
 class IAPFPlannerConfig(PlannerConfig):
     name: str = "iapf"
-    # Which implementation computes the force at the robot (eq. 13/14 + 15)
-    # and its command: "numpy" (research.planners.apf, the reference),
-    # "numba" (research.maths.fields_kernel, the same formulas in one compiled call,
-    # the one IAPF-MVVO's IAPF mode runs: forces within a few ulps of the
-    # reference, a step 2-3x faster at N = 100 and 1.6x or more at 1000; a
-    # ConfigError naming `pip install numba` when numba is missing), "auto"
-    # (numba when it is installed: the default, as for planner.vo.backend).
-    # numba's load costs a fresh process about 0.6 s once (a two_static run:
-    # 1.3 s against 0.7 s on numpy), which a sweep worker pays at its
-    # warm-up, before its first job.
-    backend: str = "auto"
 
 
 @dataclass
@@ -470,14 +441,32 @@ def to_yaml(obj: Any) -> str:
     """``OmegaConf.to_yaml(OmegaConf.structured(obj))`` for an instance of
     one of this module's config dataclasses, the same text, without building
     OmegaConf's node tree: 1.4 ms against 7 ms for a family's scenario
-    (``tests/test_config.py`` compares the two on every scenario and
+    (``tests/commands/test_config.py`` compares the two on every scenario and
     family). Values are converted as OmegaConf converts
     them to the field's type (an int in a float field is written 1.0)."""
     import yaml
-    from omegaconf._utils import get_omega_conf_dumper
 
+    class Dumper(yaml.Dumper):
+        """Quotes the strings OmegaConf quotes, so that they read back as strings."""
+
+    def represent_str(dumper: yaml.Dumper, data: str) -> yaml.ScalarNode:
+        try:
+            float(data)
+            quoted = True
+        except ValueError:
+            quoted = data in _YAML_BOOLS
+        return dumper.represent_scalar("tag:yaml.org,2002:str", data, style="'" if quoted else None)
+
+    Dumper.add_representer(str, represent_str)
     return yaml.dump(_plain(obj, type(obj)), default_flow_style=False, allow_unicode=True, sort_keys=False,
-                     Dumper=get_omega_conf_dumper())
+                     Dumper=Dumper)
+
+
+# YAML 1.1's spellings of booleans (y, yes, on, true and their negations, in
+# lower, Title or UPPER case): a string spelled so is quoted.
+_YAML_BOOLS = frozenset(
+    case(w) for w in ("y", "yes", "n", "no", "true", "false", "on", "off") for case in (str.lower, str.title, str.upper)
+)
 
 
 def _plain(value: Any, hint: Any) -> Any:
@@ -551,10 +540,6 @@ def validate_run_config(cfg: RunConfig) -> None:
             raise ConfigError(f"gains.{name} must be >= 0, got {getattr(cfg.gains, name)}")
     for name in ("d_goal", "d_max", "repulsion_length"):
         _check_positive(getattr(cfg.gains, name), f"gains.{name}")
-    if isinstance(getattr(cfg.planner, "vo", None), VOConfig):
-        check_backend(cfg.planner.vo.backend, "planner.vo.backend")
-    if isinstance(cfg.planner, IAPFPlannerConfig):
-        check_backend(cfg.planner.backend, "planner.backend")
 
 
 def to_run_config(cfg: DictConfig) -> RunConfig:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import logging
 import os
+import re
 import shlex
 import sys
 from pathlib import Path
@@ -20,20 +21,11 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
 from research.config import ConfigError, RunConfig, register_configs, to_run_config, to_yaml
-from research.episode.metrics import episode_metrics, path_bound, write_json_atomic, write_text_atomic
-from research.planners import build_planner
-from research.world.scenario import build_scenario
-from research.episode.simulate import check_time_step, simulate, step_count
-from research.sweep import compose as sweep_compose
-from research.sweep import validation as sweep_validation
 
-# A sweep checks a covering subset of its jobs up front, not every job (see
-# research/sweep/validation.py), and a job's config is composed from the
-# merge of its group choices kept in the process (research/sweep/compose.py):
-# 0.09 s of composing a job becomes 0.01 s.
-sweep_validation.install()
-sweep_compose.install()
-
+# The planners, the simulation and the metrics are imported where they are
+# used: a sweep's launching process only composes configs (its workers import
+# them in ``warm_up``, in parallel), and ``--help`` or a config error answers
+# without them.
 register_configs()
 log = logging.getLogger(__name__)
 
@@ -53,6 +45,11 @@ def run(cfg: RunConfig, out_dir: Path, config_yaml: str) -> dict:
     """Simulate one episode, write its log and metrics into ``out_dir``, and
     return the metrics. Nothing is written that looks like a result unless the
     episode finished: files are written under temporary names and renamed."""
+    from research.episode.metrics import episode_metrics, path_bound, write_json_atomic, write_text_atomic
+    from research.episode.simulate import check_time_step, simulate, step_count
+    from research.planners import build_planner
+    from research.world.scenario import build_scenario
+
     if cfg.family is not None:
         from research.world.families import generate
 
@@ -105,19 +102,125 @@ def run(cfg: RunConfig, out_dir: Path, config_yaml: str) -> dict:
     return metrics
 
 
+# The compiled kernels (numba, ``cache=True``) live in research/maths; a fresh
+# checkout compiles them once, for tens of seconds, and says so first.
+MATHS = Path(__file__).resolve().parent / "maths"
+COMPILE_S_PER_KERNEL = 1.5  # [s] what numba takes for one of ours, about, on one core
+
+
+def numba_cache_dirs(source: Path) -> list[Path]:
+    """Where numba keeps the cache of the kernels of ``source``: under
+    NUMBA_CACHE_DIR when set, else the ``__pycache__`` next to it (or, when
+    that is not writable, the user's cache directory)."""
+    import hashlib
+
+    tail = f"{source.parent.name}_{hashlib.sha1(str(source.parent).encode()).hexdigest()}"
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return [Path(os.environ["NUMBA_CACHE_DIR"]) / tail]
+    return [source.parent / "__pycache__", Path.home() / ".cache" / "numba" / tail]
+
+
+CACHED = re.compile(r"\bcache\s*=\s*True")
+DEF_LINE = re.compile(r"def (\w+)")
+
+
+def cached_kernels(source: Path) -> list[str]:
+    """The index file names numba gives the cached kernels of ``source``:
+    ``<module>.<function>-<first line>.py<version>.nbi`` for every top-level
+    function decorated with a ``cache=True`` call (``@njit(cache=True)``).
+    Read line by line: a parse of the module would cost more than loading
+    its cache."""
+    version = f"py{sys.version_info[0]}{sys.version_info[1]}{getattr(sys, 'abiflags', '')}"
+    names, first, cached = [], None, False
+    for number, line in enumerate(source.read_text().splitlines(), start=1):
+        if line.startswith("@") or (first is not None and line.startswith((" ", "\t", ")"))):
+            first = first or number  # a decorated function's code starts at its first decorator
+            cached = cached or bool(CACHED.search(line))  # on the decorator's line or one it continues on
+        elif (match := DEF_LINE.match(line)) and first is not None:
+            if cached:
+                names.append(f"{source.stem}.{match[1]}-{first}.{version}.nbi")
+            first, cached = None, False
+        else:
+            first, cached = None, False  # not a function after all
+    return names
+
+
+def uncompiled_kernels() -> dict[str, int]:
+    """Module name -> how many of its cached kernels numba will compile, for
+    the modules of research/maths whose kernels are mostly without a fresh
+    index (none, or one older than the source, which numba discards): a
+    fresh checkout, an edited module, a warm-up interrupted early. A few
+    kernels without one in a module otherwise cached are ones the module's
+    warm-up does not call (a test's reference, say): compiled, if ever, when
+    first used."""
+    todo = {}
+    for source in sorted(MATHS.glob("*.py")):
+        names = cached_kernels(source)
+        stamp = source.stat().st_mtime
+        dirs = numba_cache_dirs(source)
+        missing = [n for n in names if not any((d / n).is_file() and (d / n).stat().st_mtime >= stamp for d in dirs)]
+        if missing and 2 * len(missing) > len(names):
+            todo[f"research.maths.{source.stem}"] = len(missing)
+    return todo
+
+
+# kernels found compiled in this process: a sweep's later jobs skip the check
+# (a plain dict, not functools.cache: joblib and Ray pickle ``main`` by value
+# with what it refers to, and a cache wrapper would be looked up by name)
+_COMPILED: dict[str, bool] = {}
+
+
+def compile_kernels() -> None:
+    """Compile the kernels numba has not cached yet, saying so first (a
+    fresh checkout takes tens of seconds); nothing when all are cached.
+    Processes that start together (a sweep's workers) take turns through a
+    lock: the first compiles, the others then load its cache."""
+    import fcntl
+    import hashlib
+    import importlib
+    import tempfile
+
+    if _COMPILED or not uncompiled_kernels():
+        _COMPILED["all"] = True
+        return
+    lock = Path(tempfile.gettempdir()) / f"research-numba-{hashlib.sha1(str(MATHS).encode()).hexdigest()[:12]}.lock"
+    with open(lock, "w") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        todo = uncompiled_kernels()  # another process may have compiled them meanwhile
+        if not todo:
+            return
+        n = sum(todo.values())
+        print(f"compiling {n} numba kernel(s) of {', '.join(todo)} once (about {round(n * COMPILE_S_PER_KERNEL)} s; "
+              f"later runs load them from the cache)", file=sys.stderr, flush=True)
+        for name in todo:
+            module = importlib.import_module(name)
+            if hasattr(module, "warm_up"):
+                module.warm_up()
+    _COMPILED["all"] = True
+
+
 def warm_up() -> None:
     """Load what a job would otherwise load in its first episode: rerun
     (``research.log.writer``) and the numba-compiled planner code from its
-    on-disk cache (compiled on a fresh checkout). ``hydra/launcher=local``
-    names it as the launcher's ``warm_up``: each worker runs it as it
-    starts, while the launching process still checks the sweep's configs."""
-    import research.log.writer  # noqa: F401  (imports rerun)
+    on-disk cache (compiled first on a fresh checkout: ``compile_kernels``).
+    ``hydra/launcher=local`` names it as the launcher's ``warm_up``: each
+    worker runs it as it starts, while the launching process still checks
+    the sweep's configs."""
+    import importlib
 
-    try:
-        from research.maths import fields_kernel as apf_compiled
-    except ImportError:  # no numba: every planner runs on numpy
-        return
-    apf_compiled.warm_up()
+    compile_kernels()  # first: importing the kernels' modules compiles some of them (typed signatures)
+    import research.episode.metrics  # noqa: F401  (what ``run`` imports)
+    import research.episode.simulate  # noqa: F401
+    import research.log.writer  # noqa: F401  (imports rerun)
+    import research.planners  # noqa: F401
+    import research.world.families  # noqa: F401
+    import research.world.scenario  # noqa: F401
+
+    for source in sorted(MATHS.glob("*.py")):
+        if cached_kernels(source):
+            module = importlib.import_module(f"research.maths.{source.stem}")
+            if hasattr(module, "warm_up"):
+                module.warm_up()
 
 
 def summary_line(m: dict) -> str:
@@ -139,6 +242,7 @@ def main(cfg: DictConfig) -> None:
     logged.output_dir = None
     try:
         typed = to_run_config(cfg)
+        compile_kernels()
         metrics = run(typed, out_dir, OmegaConf.to_yaml(logged, resolve=True))
     except ConfigError as err:
         if os.environ.get("HYDRA_FULL_ERROR") == "1" or HydraConfig.get().mode == RunMode.MULTIRUN:

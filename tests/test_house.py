@@ -28,7 +28,7 @@ LAYERS = [
     ["research.log"],
     ["research.sweep"],
     ["research.run"],
-    ["research.aggregate", "research.summary", "research.tune"],
+    ["research.aggregate", "research.summary", "research.tune", "research.compare"],
     ["research.bench"],
 ]
 # Which of our modules each other package may import (prefixes).
@@ -36,6 +36,9 @@ ALLOWED = {
     "paper_figures": ("paper_figures", "research.log", "research.config"),
     "hydra_plugins": ("hydra_plugins", "research.config", "research.sweep"),
 }
+# The commands draw their plots in the figures' style, so that a sweep's
+# plots and the paper's figures read alike; nothing else of paper_figures.
+COMMANDS_MAY_USE = ("paper_figures.style",)
 OTHER_LIBRARIES = ("hydra", "omegaconf", "multiprocessing", "numba", "rerun", "concurrent", "joblib", "ray", "optuna")
 
 
@@ -148,6 +151,8 @@ def test_imports_only_go_down_the_layers():
                 if not target.startswith(ALLOWED[top]):
                     upward.append(f"{importer} -> {target}")
             elif top == "research":
+                if target in COMMANDS_MAY_USE and layer_of(importer) >= layer_of("research.aggregate"):
+                    continue
                 if not target.startswith("research"):
                     upward.append(f"{importer} -> {target}")
                 elif layer_of(target) is not None and layer_of(importer) is not None and (

@@ -10,6 +10,7 @@
 # and the aggregation lists them.
 defaults:
   - override /hydra/launcher: local
+  - override /hydra/sweeper: grid  # checks one job per new value up front, not every job
 
 hydra:
   callbacks:

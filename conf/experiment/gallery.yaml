@@ -3,6 +3,9 @@
 # scenario, one seed.
 #   python -m research.run -m experiment=gallery
 # Runs land in runs/gallery/<scenario>/<planner>/.
+defaults:
+  - override /hydra/sweeper: grid  # checks one job per new value up front, not every job
+
 hydra:
   sweep:
     dir: runs/gallery

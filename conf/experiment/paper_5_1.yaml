@@ -1,13 +1,14 @@
 # @package _global_
 # Paper 5.1 (Fig. 9, 10): iapf, iapf_sa and iapf_mvvo on the two-static-obstacle
 # trap. SA is stochastic, so every planner runs over the seeds below (the
-# basic sweeper takes the cartesian product; iapf and iapf_mvvo are
+# grid sweeper takes the cartesian product; iapf and iapf_mvvo are
 # deterministic and give the same episode for every seed, which the figures
 # use as a check).
 #   python -m research.run -m experiment=paper_5_1
 # Runs land in runs/paper_5_1/<planner>/seed_<seed>/ (episode.rrd, metrics.json).
 defaults:
   - override /scenario: two_static
+  - override /hydra/sweeper: grid  # checks one job per new value up front, not every job
 
 hydra:
   sweep:

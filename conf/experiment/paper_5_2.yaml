@@ -5,6 +5,7 @@
 # Runs land in runs/paper_5_2/<planner>/seed_<seed>/.
 defaults:
   - override /scenario: static_and_moving
+  - override /hydra/sweeper: grid  # checks one job per new value up front, not every job
 
 hydra:
   sweep:

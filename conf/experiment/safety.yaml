@@ -7,6 +7,7 @@
 # Runs land in runs/safety/<family>/<planner>/seed_<seed>/.
 defaults:
   - override /hydra/launcher: local
+  - override /hydra/sweeper: grid  # checks one job per new value up front, not every job
 
 hydra:
   launcher:

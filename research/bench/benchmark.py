@@ -36,8 +36,8 @@ machine, and prints as markdown (and writes as JSON, atomically):
    ``--long-steps`` episode among 1000 static discs, in a subprocess (< 1 GiB).
 6. ``compile``: the one-off cost of the numba-compiled code (the MV
    decision and the log's velocity picture, research.maths.velocity_obstacles; the IAPF
-   field, research.maths.fields_kernel): import plus one call of every entry point
-   (``apf_compiled.warm_up``) in a fresh process with an empty numba cache
+   field, research.maths.potential_fields): import plus one call of every entry point
+   (each module's ``warm_up``) in a fresh process with an empty numba cache
    (compiling), and again with that cache (loading).
    Planner steps above are timed after it, so they never include it.
 7. ``machine``: CPU, cores, RAM, Python, numpy, numba, rerun, pyrvo, git commit.
@@ -72,7 +72,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from importlib import metadata
 from typing import Callable
 from pathlib import Path
@@ -84,10 +84,10 @@ from research.config import ConfigError, GoalConfig, ObstacleConfig, RobotConfig
 from research.config import register_configs, to_run_config
 from research.episode.metrics import write_json_atomic
 from research.planners import REGISTRY, build_planner
-from research.planners.base import Observation
-from research.planners.iapf_mvvo import HybridState
 from research.world.scenario import build_scenario
 from research.episode.simulate import simulate
+from research.bench import scenes
+from research.bench.scenes import DT, RADIUS_RANGE
 
 ROOT = Path(__file__).resolve().parents[1]
 CONF = ROOT / "conf"
@@ -116,16 +116,6 @@ GROWTH_MIN_CALLS = 3  # calls per side and round: a median needs a few
 GROWTH_BUDGET_S = 0.4  # [s] of timed calls per planner, mode and kind
 GROWTH_ROUNDS = (15, 200)  # fewest and most rounds
 GROWTH_SIZES = (1000, 10000)
-
-# The perf scene: discs scattered uniformly over a square at a fixed density,
-# so the neighbourhood of the robot looks the same at every N and only the
-# number of far discs grows. 0.05 discs per m^2 with radii 0.1-0.3 m: about
-# four discs within 5 m of the robot, the clutter of the random_clutter family.
-DENSITY = 0.05  # [1/m^2]
-RADII = (0.1, 0.3)  # [m]
-SPEED_MAX = 0.3  # [m/s] moving discs: slower than the robot, as in the families
-DT = 0.05  # [s] SimConfig's default control period
-GOAL_DISTANCE = 10.0  # [m] along +x from the robot
 
 # The ORCA reference: every agent (robot and obstacles) runs ORCA with these
 # RVO2 parameters. 10 neighbours is RVO2's usual value. The 1 m neighbourhood
@@ -160,73 +150,6 @@ TARGETS = {  # name: (limit, comparison)
 # --------------------------------------------------------------------------
 # scenes and step timing
 # --------------------------------------------------------------------------
-
-
-def _own_scene(n: int, moving: bool = False, seed: int = 0) -> tuple[Observation, np.random.Generator]:
-    """The fallback of research.bench.scenes.scene: a robot at the origin,
-    moving at 0.3 m/s towards a goal GOAL_DISTANCE away along +x, among ``n``
-    discs scattered at DENSITY (none within 0.1 m of the robot), and a
-    generator for the planner's reset."""
-    rng = np.random.default_rng([seed, n, int(moving)])
-    side = math.sqrt(n / DENSITY)
-    robot_radius = 0.2
-    centers = np.zeros((0, 2))
-    radii = np.zeros(0)
-    while len(radii) < n:
-        c = rng.uniform(-side / 2, side / 2, (n, 2))
-        r = rng.uniform(*RADII, n)
-        free = np.hypot(c[:, 0], c[:, 1]) > r + robot_radius + 0.1
-        centers = np.vstack([centers, c[free]])[:n]
-        radii = np.concatenate([radii, r[free]])[:n]
-    if moving:
-        angle = rng.uniform(0.0, 2.0 * math.pi, n)
-        speed = SPEED_MAX * np.sqrt(rng.uniform(0.0, 1.0, n))
-        velocities = speed[:, None] * np.column_stack([np.cos(angle), np.sin(angle)])
-    else:
-        velocities = np.zeros((n, 2))
-    half = max(side / 2, GOAL_DISTANCE) + 1.0
-    obs = Observation(
-        time=0.0, dt=DT, position=np.zeros(2), velocity=np.array([0.3, 0.0]), radius=robot_radius,
-        max_speed=0.5, max_accel=1.0, goal=np.array([GOAL_DISTANCE, 0.0]), goal_tolerance=0.1,
-        obstacle_centers=centers, obstacle_radii=radii, obstacle_velocities=velocities,
-        obstacle_groups=np.arange(n), bounds=np.array([-half, -half, half, half]),
-    )
-    return obs, np.random.default_rng([seed, n, int(moving), 1])
-
-
-def _own_planner_state(planner, obs: Observation, rng: np.random.Generator, mode: str | None = None):
-    """The fallback of research.bench.scenes.planner_state: planner.reset, and
-    IAPF-MVVO's HybridState put in MVVO mode entered now (min_dwell keeps it
-    there). IAPF-SA's reset averages |F| over a grid: slow at large N."""
-    state = planner.reset(obs, rng)
-    if mode is None or mode == planner.modes[0]:
-        return state
-    if not isinstance(state, HybridState) or mode != "mvvo":
-        raise ValueError(f"cannot put {planner.name} in mode {mode!r}")
-    return replace(state, mode="mvvo", trapped_at=None, mvvo_since=obs.time)
-
-
-def _own_time_step(planner, obs: Observation, state, repeats: int = 100, warmup: int = 3) -> np.ndarray:
-    """The fallback of research.bench.scenes.time_step: wall time [us] of each
-    of ``repeats`` calls planner.step(obs, state), all from the same state."""
-    for _ in range(warmup):
-        planner.step(obs, state)
-    out = np.empty(repeats)
-    for i in range(repeats):
-        t0 = time.perf_counter_ns()
-        planner.step(obs, state)
-        out[i] = (time.perf_counter_ns() - t0) * 1e-3
-    return out
-
-
-def scene_source():
-    """(scene, planner_state, time_step, where from): research.bench.scenes'
-    when it exists, else this module's fallbacks with the same signatures."""
-    try:
-        from research.bench import scenes as perf_scenes
-    except ImportError:
-        return _own_scene, _own_planner_state, _own_time_step, "research.bench (own scenes)"
-    return perf_scenes.scene, perf_scenes.planner_state, perf_scenes.time_step, "research.bench.scenes"
 
 
 def quantiles(us: np.ndarray) -> dict:
@@ -286,7 +209,7 @@ def step_cells(sizes, budget_s: float, lo: int, hi: int, seed: int, reset_limit_
     scene (``planner_state``, its reset: ORCA's builds RVO2's polygons) and
     its wall time reported as ``reset_s``. A cell is skipped when the reset
     at the previous N, grown as N^2, would take longer than reset_limit_s."""
-    scene, planner_state, time_step, _ = scene_source()
+    scene, planner_state, time_step = scenes.scene, scenes.planner_state, scenes.time_step
     cells, skipped, skipped_cells = [], [], []
     planners = {}
     for name in REGISTRY:
@@ -371,7 +294,7 @@ def profile_step(row: dict, seed: int, calls: int, top: int = 15) -> dict:
     import cProfile
     import pstats
 
-    scene, planner_state, _, _ = scene_source()
+    scene, planner_state = scenes.scene, scenes.planner_state
     planner = build_registered(row["planner"])
     obs, rng = scene(row["n"], row["moving"], seed)
     state = planner_state(planner, obs, rng, row["mode"])
@@ -407,7 +330,7 @@ def orca_cells(sizes, budget_s: float, lo: int, hi: int, seed: int) -> list:
         import pyrvo
     except ImportError:
         return []
-    scene = scene_source()[0]
+    scene = scenes.scene
     cells = []
     for n in sizes:
         for kind in KINDS:
@@ -542,7 +465,7 @@ def logging_cost(repeats: int, tmp: Path) -> list:
 
 def sweep_command(workers: int, seeds: int, sweep_dir: Path, extra: tuple[str, ...] = (),
                   launcher: str = "local") -> list[str]:
-    return [sys.executable, "-m", "research.run", "-m", f"hydra/launcher={launcher}",
+    return [sys.executable, "-m", "research.run", "-m", f"hydra/launcher={launcher}", "hydra/sweeper=grid",
             f"hydra.launcher.n_jobs={workers}", "planner=iapf,iapf_mvvo", f"seed=range(0,{seeds})",
             "family=random_clutter", f"hydra.sweep.dir={sweep_dir}", *extra]
 
@@ -595,12 +518,12 @@ def process_seconds(code: str, repeats: int = 3) -> float:
 
 def in_process_jobs(seeds: int, tmp: Path) -> dict:
     """Per job of the sweep's jobs run in this process, mean wall and CPU
-    time [s] of composing the job's config as a sweep does
-    (research.sweep.compose, its merge kept) and of research.run.run
-    (scenario drawn, episode, log, metrics), with the log and without it.
-    Measured as in a warmed-up sweep worker: after one untimed job per
-    planner (the merge of its config groups, the first loading) and with
-    what this process holds frozen out of the collector's scans."""
+    time [s] of composing the job's config as a sweep's worker does (Hydra's
+    ``load_configuration``, which its ``load_sweep_config`` calls) and of
+    research.run.run (scenario drawn, episode, log, metrics), with the log
+    and without it. Measured as in a warmed-up sweep worker: after one
+    untimed job per planner (the first loading) and with what this process
+    holds frozen out of the collector's scans."""
     import gc
 
     from hydra.core.global_hydra import GlobalHydra
@@ -616,17 +539,17 @@ def in_process_jobs(seeds: int, tmp: Path) -> dict:
 
 
 def _in_process_jobs(seeds: int, tmp: Path, loader, times: dict) -> None:
+    from hydra.types import RunMode
     from omegaconf import open_dict, read_write
 
-    from research.sweep import compose as sweep_compose
     from research.run import run
 
     for planner in ("iapf", "iapf_mvvo"):
         for timed, seed in ((False, 0), *((True, s) for s in range(seeds))):  # first: the untimed job
             for logged in (True, False):
                 w0, c0 = time.perf_counter(), time.process_time()
-                cfg = sweep_compose.compose(loader, "config", ["family=random_clutter", f"planner={planner}",
-                                                               f"seed={seed}", f"log.enabled={str(logged).lower()}"])
+                cfg = loader.load_configuration(config_name="config", run_mode=RunMode.RUN, overrides=[
+                    "family=random_clutter", f"planner={planner}", f"seed={seed}", f"log.enabled={str(logged).lower()}"])
                 with read_write(cfg), open_dict(cfg):
                     del cfg["hydra"]  # what a job's task function gets (hydra.core.utils.run_job)
                 cfg = to_run_config(cfg)
@@ -682,8 +605,8 @@ def sweep_overhead(seeds: int, runs: list, tmp: Path) -> dict:
     """Where the sweep's time goes, in CPU time as well as wall time (the
     CPU time does not grow when other work takes the cores). A sweep of one
     job per worker count is the fixed start-up (Python, Hydra, imports, the
-    first job's loading of rerun and numba's cache; the launcher runs a sweep
-    of one job in the launching process, whatever n_jobs). The rest of a sweep, divided by its other jobs, is the cost
+    worker's warm-up: a sweep of one job starts one worker, whatever n_jobs).
+    The rest of a sweep, divided by its other jobs, is the cost
     of one job, set against the same job in this process. ``ideal_speedup``:
     what these CPU costs allow on two free cores."""
     jobs = 2 * seeds
@@ -722,7 +645,7 @@ def long_scenario(steps: int, seed: int) -> ScenarioConfig:
     length = 0.5 * steps * DT + 10.0  # [m] the robot's whole run at max_speed, and some
     x = rng.uniform(0.0, length, LONG_OBSTACLES)
     y = rng.choice([-1.0, 1.0], LONG_OBSTACLES) * rng.uniform(LONG_CORRIDOR, LONG_BAND, LONG_OBSTACLES)
-    r = rng.uniform(*RADII, LONG_OBSTACLES)
+    r = rng.uniform(*RADIUS_RANGE, LONG_OBSTACLES)
     obstacles = [ObstacleConfig(center=[float(a), float(b)], radius=float(c)) for a, b, c in zip(x, y, r)]
     return ScenarioConfig(
         name=f"long_{LONG_OBSTACLES}", robot=RobotConfig(start=[-1.0, 0.0]),
@@ -778,8 +701,9 @@ def long_episode(steps: int, tmp: Path) -> dict:
 COMPILE_PROBE = """
 import time
 t0 = time.perf_counter()
-from research.maths import fields_kernel as apf_compiled
-apf_compiled.warm_up()  # every compiled entry point once (research.maths.velocity_obstacles's too)
+from research.maths import potential_fields, velocity_obstacles
+velocity_obstacles.warm_up()  # every compiled entry point once
+potential_fields.warm_up()
 print(time.perf_counter() - t0)
 """
 
@@ -970,15 +894,15 @@ def render(result: dict) -> str:
         lines += [
             "Where the time goes (the target is missed):", "",
             f"- start-up, a sweep of one job: {o['sweep_of_one_job_s']['1']:.2f} s wall, "
-            f"{o['sweep_of_one_job_cpu_s']['1']:.2f} s CPU with 1 worker (the jobs run in the launching "
-            f"process); {o['sweep_of_one_job_s']['2']:.2f} s wall, {o['sweep_of_one_job_cpu_s']['2']:.2f} s CPU with "
-            f"2 (a sweep of one job runs in the launching process whatever n_jobs). Python starts in {o['python_start_s']:.2f} s, import research.run "
+            f"{o['sweep_of_one_job_cpu_s']['1']:.2f} s CPU with 1 worker; {o['sweep_of_one_job_s']['2']:.2f} s wall, "
+            f"{o['sweep_of_one_job_cpu_s']['2']:.2f} s CPU with 2 (a sweep of one job starts one worker whatever "
+            f"n_jobs). Python starts in {o['python_start_s']:.2f} s, import research.run "
             f"takes {o['import_research_run_s']:.2f} s, and the first logged job imports rerun: "
             f"{o['import_rerun_s']:.2f} s",
             f"- each further job: {o['per_job_s']['1']:.3f} s wall, {o['per_job_cpu_s']['1']:.3f} s CPU with 1 "
             f"worker; {o['per_job_s']['2']:.3f} s wall, {o['per_job_cpu_s']['2']:.3f} s CPU with 2 "
-            "(two free cores would halve the wall time; with 2 the fork server, which warms up once and forks "
-            "the workers, is spread over the jobs, against the launching process's own warm-up in the sweep of one job)",
+            "(two free cores would halve the wall time; with 2 the second worker's warm-up is spread over the "
+            "jobs, against one warm-up in the sweep of one job)",
             f"- the same job in this process: compose {o['in_process']['compose_logged_cpu_s']:.3f} s CPU, run "
             f"{o['in_process']['run_logged_cpu_s']:.3f} s CPU logged "
             f"({o['in_process']['run_unlogged_cpu_s']:.3f} s unlogged)",
@@ -1005,10 +929,8 @@ def render(result: dict) -> str:
               "", f"- outcome {e['outcome']}, {e['seconds']:.1f} s",
               f"- peak RSS {e['peak_rss_kib'] / 1024:.0f} MiB, .rrd {e['rrd_bytes'] / 2**20:.1f} MiB", ""]
     c = result.get("compile")
-    lines += ["## Compile cost of the numba code (research.maths.velocity_obstacles, research.maths.fields_kernel)", ""]
-    if c is None:
-        lines += ["- numba not installed: the VO planners run the numpy reference", ""]
-    else:
+    lines += ["## Compile cost of the numba code (research.maths.velocity_obstacles, research.maths.potential_fields)", ""]
+    if c is not None:
         lines += [f"- first use on a fresh machine (import, compile, first call): {c['cold_s']:.1f} s, once; "
                   f"the cache it writes: {c['cache_bytes'] / 2**20:.1f} MiB",
                   f"- every later process (import, load the cache, first call): {c['warm_s']:.2f} s", ""]
@@ -1068,7 +990,7 @@ def main(argv: list[str] | None = None) -> int:
         "options": {"quick": quick, "sizes": list(sizes), "max_repeats": hi, "min_repeats": lo,
                     "budget_s": budget, "log_repeats": log_repeats, "sweep_seeds": sweep_seeds,
                     "sweep_repeats": sweep_repeats,
-                    "long_steps": long_steps, "reset_limit_s": reset_limit, "seed": args.seed, "scenes": scene_source()[3]},
+                    "long_steps": long_steps, "reset_limit_s": reset_limit, "seed": args.seed, "scenes": "research.bench.scenes"},
     }
     with tempfile.TemporaryDirectory(prefix="bench_") as tmp, \
             initialize_config_dir(version_base="1.3", config_dir=str(CONF)):

@@ -38,7 +38,7 @@ class VOFrame:
     """The velocity-space picture of one VO step, as logged [m/s].
 
     cones (M, 4, 2): closed outlines apex, apex + L left, apex + L right, apex
-    with L = recording.CONE_LENGTH * max_speed (float32 precision); rav (R, 2);
+    with L = research.log.writer.CONE_LENGTH * max_speed (float32 precision); rav (R, 2);
     wedge (P, 2): the MV wedge outline; chosen (2,); fallback: as in
     ``VODiagnostics``."""
 

@@ -12,249 +12,260 @@ The paper treats the robot as a point; here every obstacle is inflated by the
 robot radius, so "distance to the obstacle" is the surface-to-surface distance
 d = |p_R - p_O| - r_O - r_R.
 
-The force functions are vectorised over query points, (P, 2) -> (P, 2), so the
-same code serves one control step and SA's |F_avg| grid.
+A wall is one obstacle made of many discs (section 2: a union of discs): its
+distance is the distance to its nearest disc, so it repels once, as one
+obstacle, whatever the number of discs it was cut into. ``groups`` (N,) gives
+each disc its obstacle; groups are contiguous runs, and of equally near discs
+of one group the first repels.
+
+Each equation is written once, as a compiled scalar function of one point
+(``attraction``, ``repulsion_magnitude``, ``velocity_command``), and
+``forces_at`` sums them at one point. Everything else calls these: the
+planners at the robot (``field_command``, ``field_command_ttc``, one compiled
+call a control step) and IAPF-SA's |F_avg| grid of eq. 17 (``forces``, the
+same loop over (P,) points), so the robot and the grid see the same bits.
+Which equations apply is a ``FieldLaw``, named by equation number.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 
 from research.config import GainsConfig
-from research.world.geometry import unit
-from research.planners.base import Forces, Observation
+from research.maths.velocity_obstacles import _min_collision_time
 
 # Surface distances below this are clamped in eq. 12, whose 1/d^3 growth is
 # undefined at contact: [m].
 MIN_DISTANCE = 1e-3
 
-
-def _offsets(points: np.ndarray, centers: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(P, N, 2) offsets p - c and their (P, N) lengths."""
-    diff = points[:, None, :] - centers[None, :, :]
-    return diff, np.sqrt(np.sum(diff * diff, axis=-1))
+# The laws, by the number of their equation.
+EQ10, EQ13, EQ14 = 10, 13, 14  # attraction: quadratic (APF), conic, constant (IAPF)
+EQ12, EQ15 = 12, 15  # repulsion: Khatib's (APF), exponential (IAPF)
 
 
-def nearest_in_group(d: np.ndarray, groups: np.ndarray | None) -> np.ndarray | None:
-    """Mask (P, N) of the disc nearest to each point within each group.
+class FieldLaw(NamedTuple):
+    """Which attraction and repulsion make the field, and their gains."""
 
-    A wall is one obstacle made of many discs (section 2: a union of discs);
-    its distance is the distance to its nearest disc, so it repels once, as
-    one obstacle, whatever the number of discs it was cut into. ``groups``
-    (N,) are contiguous runs of ids; None or all-distinct means every disc is
-    its own obstacle (returns None: no masking needed). Ties go to the first.
-    """
-    if groups is None or groups.size == 0 or np.count_nonzero(groups[1:] == groups[:-1]) == 0:
-        return None
-    starts = np.flatnonzero(np.r_[True, np.diff(groups) != 0])
-    run = np.repeat(np.arange(starts.size), np.diff(np.r_[starts, groups.size]))
-    group_min = np.minimum.reduceat(d, starts, axis=1)
-    mask = d <= group_min[:, run]
-    count = np.cumsum(mask, axis=1)
-    before = np.where(starts > 0, count[:, np.maximum(starts - 1, 0)], 0)
-    return mask & (count - before[:, run] == 1)
+    attraction: int  # EQ10, EQ13 or EQ14
+    repulsion: int  # EQ12 or EQ15
+    xi: float  # attraction gain [field units per m] for eq. 10, 13; [field units] for eq. 14
+    eta: float  # repulsion gain
+    d_goal: float  # [m] eq. 13: radius of the quadratic zone around the goal
+    d_max: float  # [m] eq. 11-12: influence distance of an obstacle
+    length: float  # [m] eq. 15: decay length (1 m: the paper)
+    cutoff: float  # [m] eq. 15: no push from obstacles farther than this; inf for none (the paper)
 
 
-def _sum_over_obstacles(mag: np.ndarray, diff: np.ndarray, d: np.ndarray, groups) -> np.ndarray:
-    """Sum magnitude (P, N) times the unit offset (P, N, 2), one disc per group."""
-    mask = nearest_in_group(d, groups)
-    if mask is not None:
-        mag = np.where(mask, mag, 0.0)
-    return np.sum(mag[..., None] * unit(diff), axis=1)
+def apf_law(gains: GainsConfig) -> FieldLaw:
+    """Traditional APF (section 3.2): eq. 10 + eq. 12."""
+    return FieldLaw(EQ10, EQ12, float(gains.xi), float(gains.eta), float(gains.d_goal), float(gains.d_max),
+                    float(gains.repulsion_length), math.inf)
 
 
-def attraction_quadratic(points: np.ndarray, goal: np.ndarray, xi: float) -> np.ndarray:
-    """Eq. 10: F_att = -xi (p_R - p_G), the gradient of eq. 9 (corrected to the
-    half squared distance). points (P, 2) -> (P, 2)."""
-    return -xi * (points - goal)
-
-
-def attraction_conic(points: np.ndarray, goal: np.ndarray, xi: float, d: float) -> np.ndarray:
-    """Eq. 13: -xi (p_R - p_G) inside the circle of radius d around the goal,
-    -xi d (p_R - p_G) / |p_R - p_G| outside it (continuous at |p_R - p_G| = d)."""
-    diff = points - goal
-    dist = np.sqrt(np.sum(diff * diff, axis=-1, keepdims=True))
-    scale = np.where(dist <= d, 1.0, d / np.where(dist > 0.0, dist, 1.0))
-    return -xi * diff * scale
-
-
-def attraction_constant(points: np.ndarray, goal: np.ndarray, xi: float) -> np.ndarray:
-    """Eq. 14 (corrected to the goal): F_att = -xi (p_R - p_G) / |p_R - p_G|,
-    of magnitude xi everywhere; zero at the goal itself."""
-    return -xi * unit(points - goal)
-
-
-def repulsion_khatib(
-    points: np.ndarray,
-    centers: np.ndarray,
-    radii: np.ndarray,
-    robot_radius: float,
-    eta: float,
-    d_max: float,
-    groups: np.ndarray | None = None,
-) -> np.ndarray:
-    """Eq. 11-12 summed over obstacles: eta (1/d - 1/d_max) (1/d^2) grad d for
-    d = d(R, O) <= d_max, else 0. grad d is the unit vector from the obstacle
-    to the robot. d is clamped at MIN_DISTANCE. points (P, 2) -> (P, 2)."""
-    diff, dist = _offsets(points, centers)
-    d = dist - radii[None, :] - robot_radius
-    dc = np.maximum(d, MIN_DISTANCE)
-    mag = np.where(dc <= d_max, eta * (1.0 / dc - 1.0 / d_max) / (dc * dc), 0.0)
-    return _sum_over_obstacles(mag, diff, d, groups)
-
-
-def repulsion_exponential(
-    points: np.ndarray,
-    centers: np.ndarray,
-    radii: np.ndarray,
-    robot_radius: float,
-    eta: float = 1.0,
-    length: float = 1.0,
-    cutoff: float | None = None,
-    groups: np.ndarray | None = None,
-) -> np.ndarray:
-    """Eq. 15 summed over obstacles: eta exp(-(|p_R - p_O| - r_O) / length)
-    times the unit vector from the obstacle to the robot, with r_O inflated by
-    the robot radius. eta = 1, length = 1 m and no cut-off is the paper's form;
-    with a cut-off, obstacles whose surface is farther than it exert nothing.
-    Its magnitude is bounded (eta at contact), unlike eq. 12. (P, 2) -> (P, 2)."""
-    diff, dist = _offsets(points, centers)
-    d = dist - radii[None, :] - robot_radius
-    mag = eta * np.exp(-d / length)
-    if cutoff is not None:
-        mag = np.where(d <= cutoff, mag, 0.0)
-    return _sum_over_obstacles(mag, diff, d, groups)
-
-
-def apf_forces(points: np.ndarray, goal, centers, radii, robot_radius: float, gains: GainsConfig, groups=None):
-    """Traditional APF (eq. 10 + eq. 12): (F_att, F_rep), each (P, 2)."""
-    return (
-        attraction_quadratic(points, goal, gains.xi),
-        repulsion_khatib(points, centers, radii, robot_radius, gains.eta, gains.d_max, groups),
-    )
-
-
-def iapf_forces(points: np.ndarray, goal, centers, radii, robot_radius: float, gains: GainsConfig, groups=None):
-    """Improved APF (eq. 13 or 14, + eq. 15): (F_att, F_rep), each (P, 2)."""
-    if gains.attraction == "eq14":
-        att = attraction_constant(points, goal, gains.xi)
-    elif gains.attraction == "eq13":
-        att = attraction_conic(points, goal, gains.xi, gains.d_goal)
-    else:
+def iapf_law(gains: GainsConfig) -> FieldLaw:
+    """Improved APF (section 3.3): eq. 13 or 14 (``gains.attraction``) + eq. 15."""
+    if gains.attraction not in ("eq13", "eq14"):
         raise ValueError(f"gains.attraction must be 'eq13' or 'eq14', got {gains.attraction!r}")
-    rep = repulsion_exponential(
-        points, centers, radii, robot_radius, gains.eta, gains.repulsion_length, gains.repulsion_cutoff, groups
-    )
+    cutoff = math.inf if gains.repulsion_cutoff is None else float(gains.repulsion_cutoff)
+    return FieldLaw(EQ14 if gains.attraction == "eq14" else EQ13, EQ15, float(gains.xi), float(gains.eta),
+                    float(gains.d_goal), float(gains.d_max), float(gains.repulsion_length), cutoff)
+
+
+def velocity_law(gains: GainsConfig) -> tuple[bool, float]:
+    """``velocity_command``'s (unit, gain) for ``gains.velocity_mode``."""
+    if gains.velocity_mode not in ("proportional", "unit"):
+        raise ValueError(f"gains.velocity_mode must be 'proportional' or 'unit', got {gains.velocity_mode!r}")
+    return gains.velocity_mode == "unit", float(gains.velocity_gain)
+
+
+@njit(cache=True)
+def attraction(gx, gy, law):
+    """F_att (fx, fy) at the offset (gx, gy) = p_R - p_G [m] from the goal.
+
+    Eq. 10: -xi (p_R - p_G), the gradient of eq. 9 (corrected to
+    1/2 xi |p_R - p_G|^2). Eq. 13: the same inside the circle of radius
+    d_goal around the goal, -xi d_goal (p_R - p_G) / |p_R - p_G| outside it
+    (continuous on the circle). Eq. 14 (corrected to the goal):
+    -xi (p_R - p_G) / |p_R - p_G|, of magnitude xi everywhere; zero at the
+    goal itself.
+    """
+    xi = law.xi
+    if law.attraction == EQ10:
+        return -xi * gx, -xi * gy
+    n = math.sqrt(gx * gx + gy * gy)
+    if law.attraction == EQ14:
+        if n > 0.0:
+            return -xi * (gx / n), -xi * (gy / n)
+        return -xi * 0.0, -xi * 0.0
+    scale = 1.0 if n <= law.d_goal else law.d_goal / (n if n > 0.0 else 1.0)
+    return -xi * gx * scale, -xi * gy * scale
+
+
+@njit(cache=True)
+def repulsion_magnitude(d, law):
+    """|F_rep| of one obstacle at surface distance d [m]; the force points
+    along grad d, the unit vector from the obstacle to the robot.
+
+    Eq. 12 (the gradient of eq. 11, corrected to test d(R, O) <= d_max):
+    eta (1/d - 1/d_max) / d^2 for d <= d_max, else 0; d clamped at
+    MIN_DISTANCE. Eq. 15: eta exp(-d / length), 0 beyond the cut-off; its
+    magnitude is bounded (eta at contact), unlike eq. 12's.
+    """
+    if law.repulsion == EQ12:
+        dc = max(d, MIN_DISTANCE)
+        if dc <= law.d_max:
+            return law.eta * (1.0 / dc - 1.0 / law.d_max) / (dc * dc)
+        return 0.0
+    if not d <= law.cutoff:
+        return 0.0
+    return law.eta * math.exp(d / -law.length)  # = exp(-d / length): negation is exact
+
+
+@njit(cache=True)
+def forces_at(px, py, qx, qy, centers, radii, groups, robot_radius, law):
+    """(F_att x, y, F_rep x, y) [field units] at the point (px, py) [m] for
+    the goal (qx, qy): eq. 8's two terms, the repulsion summed over
+    obstacles in their order, one disc per group (its nearest).
+
+    centers (N, 2) [m], radii (N,) [m], groups (N,) int64; robot_radius [m].
+    """
+    ax, ay = attraction(px - qx, py - qy, law)
+    rx = ry = 0.0
+    m = centers.shape[0]
+    i = 0
+    while i < m:
+        dx, dy = px - centers[i, 0], py - centers[i, 1]
+        dist = math.sqrt(dx * dx + dy * dy)
+        d = dist - radii[i] - robot_radius
+        j = i + 1
+        while j < m and groups[j] == groups[i]:
+            ex, ey = px - centers[j, 0], py - centers[j, 1]
+            e = math.sqrt(ex * ex + ey * ey)
+            if e - radii[j] - robot_radius < d:
+                dx, dy, dist, d = ex, ey, e, e - radii[j] - robot_radius
+            j += 1
+        mag = repulsion_magnitude(d, law)
+        safe = dist + (1.0 if dist == 0.0 else 0.0)  # a disc centred on the point pushes nowhere
+        rx += (dx / safe) * mag
+        ry += (dy / safe) * mag
+        i = j
+    return ax, ay, rx, ry
+
+
+@njit(cache=True)
+def velocity_command(fx, fy, max_speed, unit, gain):
+    """The velocity (vx, vy) [m/s] a force (fx, fy) commands (the paper
+    leaves this open), never faster than max_speed [m/s] and along the
+    force. unit False ("proportional"): gain * F [m/s per field unit]
+    clipped to max_speed, so the robot slows where forces cancel; unit True:
+    max_speed along F (zero when F = 0)."""
+    if unit:
+        n = math.sqrt(fx * fx + fy * fy)
+        if n > 0.0:
+            vx, vy = max_speed * (fx / n), max_speed * (fy / n)
+        else:
+            vx, vy = 0.0, 0.0
+    else:
+        vx, vy = gain * fx, gain * fy
+    speed = math.hypot(vx, vy)
+    if speed > max_speed:
+        f = max_speed / speed
+        return vx * f, vy * f
+    return vx, vy
+
+
+# The entry points below take the FieldLaw spread into its eight scalars
+# (call them with ``*law``): numba's dispatcher reads scalars and arrays
+# fast, a tuple or ``*args`` slowly.
+
+
+@njit(cache=True)
+def forces(points, goal, centers, radii, groups, robot_radius,
+           attraction_eq, repulsion_eq, xi, eta, d_goal, d_max, length, cutoff):
+    """``forces_at`` at every point: points (P, 2) [m], goal (2,) [m] ->
+    (F_att (P, 2), F_rep (P, 2)) [field units]."""
+    law = FieldLaw(attraction_eq, repulsion_eq, xi, eta, d_goal, d_max, length, cutoff)
+    n = points.shape[0]
+    att, rep = np.empty((n, 2)), np.empty((n, 2))
+    for k in range(n):
+        att[k, 0], att[k, 1], rep[k, 0], rep[k, 1] = forces_at(
+            points[k, 0], points[k, 1], goal[0], goal[1], centers, radii, groups, robot_radius, law)
     return att, rep
 
 
-def force_to_velocity(force: np.ndarray, max_speed: float, gains: GainsConfig) -> np.ndarray:
-    """The velocity command of a force (2,) -> (2,) [m/s] (the paper leaves this
-    open). "proportional": velocity_gain * F clipped to max_speed, so the robot
-    slows where forces cancel; "unit": max_speed along F (zero when F = 0)."""
-    if gains.velocity_mode == "proportional":
-        v = gains.velocity_gain * force
-    elif gains.velocity_mode == "unit":
-        v = max_speed * unit(force)
+@njit(cache=True)
+def field_command(px, py, qx, qy, centers, radii, groups, robot_radius, max_speed, unit, gain,
+                  attraction_eq, repulsion_eq, xi, eta, d_goal, d_max, length, cutoff):
+    """``forces_at`` the robot and the ``velocity_command`` of their sum, in
+    one call: (F_att x, y, F_rep x, y, v x, y)."""
+    law = FieldLaw(attraction_eq, repulsion_eq, xi, eta, d_goal, d_max, length, cutoff)
+    ax, ay, rx, ry = forces_at(px, py, qx, qy, centers, radii, groups, robot_radius, law)
+    vx, vy = velocity_command(ax + rx, ay + ry, max_speed, unit, gain)
+    return ax, ay, rx, ry, vx, vy
+
+
+@njit(cache=True)
+def field_command_ttc(px, py, qx, qy, centers, radii, groups, velocities, robot_radius, max_speed, unit, gain, margin,
+                      attraction_eq, repulsion_eq, xi, eta, d_goal, d_max, length, cutoff):
+    """``field_command`` and the earliest time [s] holding its command
+    enters an obstacle inflated by ``margin`` [m] (velocities (N, 2) [m/s];
+    the horizon ignored; inf if never): research.maths.velocity_obstacles's
+    time to collision, in the same call."""
+    ax, ay, rx, ry, vx, vy = field_command(px, py, qx, qy, centers, radii, groups, robot_radius, max_speed, unit,
+                                           gain, attraction_eq, repulsion_eq, xi, eta, d_goal, d_max, length, cutoff)
+    ttc = _min_collision_time(vx, vy, px, py, robot_radius, centers, radii, velocities, margin)
+    return ax, ay, rx, ry, vx, vy, ttc
+
+
+def disc_arrays(centers, radii, groups=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The kernels' obstacle inputs: C-contiguous float64 centers (N, 2) and
+    radii (N,), int64 groups (N,) (every disc its own obstacle when None);
+    the inputs themselves when they already are."""
+    c = np.ascontiguousarray(centers, dtype=np.float64).reshape(-1, 2)
+    r = np.ascontiguousarray(radii, dtype=np.float64).reshape(-1)
+    if groups is None or len(groups) != c.shape[0]:
+        g = np.arange(c.shape[0], dtype=np.int64)
     else:
-        raise ValueError(f"gains.velocity_mode must be 'proportional' or 'unit', got {gains.velocity_mode!r}")
-    speed = float(np.hypot(v[0], v[1]))
-    return v * (max_speed / speed) if speed > max_speed else v
+        g = np.ascontiguousarray(groups, dtype=np.int64)
+    if r.shape[0] != c.shape[0]:
+        raise ValueError(f"centers {c.shape} and radii {r.shape} disagree")
+    return c, r, g
 
 
-def _iapf_at_robot(obs: Observation, gains: GainsConfig) -> tuple[float, float, float, float]:
-    """``iapf_forces`` at the single point obs.position, as (F_att x, y,
-    F_rep x, y) [field units]: the same floating-point operations in the
-    same order (so the same bits), without the (P, N, 2) broadcasting and
-    the small-array calls that dominate one control step."""
-    px, py = obs.position.tolist()
-    qx, qy = obs.goal.tolist()
-    gx, gy = px - qx, py - qy
-    if gains.attraction == "eq14":
-        n = math.sqrt(gx * gx + gy * gy)
-        ax, ay = (-gains.xi * (gx / n), -gains.xi * (gy / n)) if n > 0.0 else (-gains.xi * 0.0, -gains.xi * 0.0)
-    elif gains.attraction == "eq13":
-        n = math.sqrt(gx * gx + gy * gy)
-        scale = 1.0 if n <= gains.d_goal else gains.d_goal / (n if n > 0.0 else 1.0)
-        ax, ay = -gains.xi * gx * scale, -gains.xi * gy * scale
-    else:
-        raise ValueError(f"gains.attraction must be 'eq13' or 'eq14', got {gains.attraction!r}")
-    if obs.obstacle_centers.shape[0] == 0:
-        return ax, ay, 0.0, 0.0
-    dx, dy, dist, d = _offsets_at_robot(px, py, obs)
-    mag = np.exp(d / -gains.repulsion_length)  # = exp(-d / length), negation being exact
-    if gains.eta != 1.0:
-        mag = gains.eta * mag
-    if gains.repulsion_cutoff is not None:
-        mag = np.where(d <= gains.repulsion_cutoff, mag, 0.0)
-    return (ax, ay, *_sum_at_robot(mag, dx, dy, dist, d, obs.obstacle_groups))
+def _field(points, goal, centers, radii, robot_radius, law, groups):
+    p = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2)
+    c, r, g = disc_arrays(centers, radii, groups)
+    return forces(p, np.ascontiguousarray(goal, dtype=np.float64), c, r, g, float(robot_radius), *law)
 
 
-def _apf_at_robot(obs: Observation, gains: GainsConfig) -> tuple[float, float, float, float]:
-    """``apf_forces`` (eq. 10 + eq. 12) at the single point obs.position,
-    as ``_iapf_at_robot``: the same bits, on (N,) arrays (at N = 10000 the
-    (1, N, 2) broadcasting took 0.8 ms a step)."""
-    px, py = obs.position.tolist()
-    qx, qy = obs.goal.tolist()
-    ax, ay = -gains.xi * (px - qx), -gains.xi * (py - qy)
-    if obs.obstacle_centers.shape[0] == 0:
-        return ax, ay, 0.0, 0.0
-    dx, dy, dist, d = _offsets_at_robot(px, py, obs)
-    dc = np.maximum(d, MIN_DISTANCE)
-    mag = np.where(dc <= gains.d_max, gains.eta * (1.0 / dc - 1.0 / gains.d_max) / (dc * dc), 0.0)
-    return (ax, ay, *_sum_at_robot(mag, dx, dy, dist, d, obs.obstacle_groups))
+def apf_forces(points, goal, centers, radii, robot_radius: float, gains: GainsConfig, groups=None):
+    """Traditional APF (eq. 10 + eq. 12) at points (P, 2) [m]: (F_att, F_rep), each (P, 2)."""
+    return _field(points, goal, centers, radii, robot_radius, apf_law(gains), groups)
 
 
-def _offsets_at_robot(px: float, py: float, obs: Observation):
-    """``_offsets`` and the surface distance d(R, O) for the one point (px, py): (N,) arrays."""
-    centers = obs.obstacle_centers
-    dx, dy = px - centers[:, 0], py - centers[:, 1]
-    dist = np.sqrt(dx * dx + dy * dy)
-    return dx, dy, dist, dist - obs.obstacle_radii - obs.radius
+def iapf_forces(points, goal, centers, radii, robot_radius: float, gains: GainsConfig, groups=None):
+    """Improved APF (eq. 13 or 14, + eq. 15) at points (P, 2) [m]: (F_att, F_rep), each (P, 2)."""
+    return _field(points, goal, centers, radii, robot_radius, iapf_law(gains), groups)
 
 
-def _sum_at_robot(mag, dx, dy, dist, d, groups) -> tuple[float, float]:
-    """``_sum_over_obstacles`` for one point, the same bits."""
-    mask = nearest_in_group(d[None, :], groups)
-    if mask is not None:
-        mag = np.where(mask[0], mag, 0.0)
-    # unit(diff): a zero offset divided by 1 is the zero fallback.
-    safe = dist + (dist == 0.0)
-    ux, uy = dx / safe, dy / safe
-    ux *= mag
-    uy *= mag
-    # np.sum over the obstacle axis adds the rows in order: accumulate's last.
-    return float(np.add.accumulate(ux)[-1]), float(np.add.accumulate(uy)[-1])
+def force_to_velocity(force, max_speed: float, gains: GainsConfig) -> np.ndarray:
+    """``velocity_command`` of a force (2,) for ``gains.velocity_mode``: (2,) [m/s]."""
+    unit, gain = velocity_law(gains)
+    return np.array(velocity_command(float(force[0]), float(force[1]), float(max_speed), unit, gain))
 
 
-def _command(fx: float, fy: float, max_speed: float, gains: GainsConfig) -> np.ndarray:
-    """``force_to_velocity`` of the force (fx, fy), same bits, scalar arithmetic."""
-    if gains.velocity_mode != "proportional":
-        return force_to_velocity(np.array([fx, fy]), max_speed, gains)
-    k = gains.velocity_gain
-    vx, vy = k * fx, k * fy
-    # hypot only where the squared speed cannot tell: it alone decides the clip.
-    if vx * vx + vy * vy <= max_speed * max_speed * (1.0 - 1e-9):
-        return np.array([vx, vy])
-    speed = float(np.hypot(vx, vy))
-    if speed > max_speed:
-        f = max_speed / speed
-        return np.array([vx * f, vy * f])
-    return np.array([vx, vy])
-
-
-def field_step(obs: Observation, gains: GainsConfig, forces_fn=iapf_forces) -> tuple[np.ndarray, Forces]:
-    """The forces at the robot (eq. 8) and the velocity command they give."""
-    at_robot = {iapf_forces: _iapf_at_robot, apf_forces: _apf_at_robot}.get(forces_fn)
-    if at_robot is not None:
-        ax, ay, rx, ry = at_robot(obs, gains)
-        forces = Forces(attractive=np.array([ax, ay]), repulsive=np.array([rx, ry]))
-        return _command(ax + rx, ay + ry, obs.max_speed, gains), forces
-    att, rep = forces_fn(
-        obs.position[None, :], obs.goal, obs.obstacle_centers, obs.obstacle_radii, obs.radius, gains,
-        obs.obstacle_groups,
-    )
-    forces = Forces(attractive=att[0], repulsive=rep[0])
-    return force_to_velocity(forces.total, obs.max_speed, gains), forces
+def warm_up() -> None:
+    """Call every compiled entry point once, on two discs of its own: numba
+    loads their machine code from its on-disk cache (or compiles it, on a
+    fresh checkout) here instead of in the first step that needs it."""
+    c, r, g = disc_arrays(np.array([[1.0, 0.0], [0.0, 1.0]]), np.array([0.3, 0.3]), np.array([0, 0]))
+    u = np.zeros_like(c)
+    goal = np.array([2.0, 2.0])
+    for law in (apf_law(GainsConfig()), iapf_law(GainsConfig())):
+        forces(np.zeros((1, 2)), goal, c, r, g, 0.2, *law)
+        field_command(0.0, 0.0, 2.0, 2.0, c, r, g, 0.2, 1.0, False, 1.0, *law)
+        field_command_ttc(0.0, 0.0, 2.0, 2.0, c, r, g, u, 0.2, 1.0, False, 1.0, 0.0, *law)

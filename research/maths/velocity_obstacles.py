@@ -1,52 +1,88 @@
-"""The MV and TG decisions (sections 2.3.2 and 2.3.1, Eq. 1-4) compiled with numba.
+"""Velocity Obstacles for a holonomic disc robot among moving discs: the
+cones (Eq. 1-2), their union (Eq. 3), RV and RAV (Eq. 4), and the To Goal
+(section 2.3.1 TG) and Maximum Velocity (section 2.3.2 MV) decisions,
+compiled with numba. The one implementation of each; the tests check it
+against closed forms and brute-force sampling.
 
-``research.maths.vo_numpy`` is the reference: vectorised numpy, readable,
-and the implementation every exact-geometry test checks. A planner step there
-costs about 1000 small numpy calls (about 1 ms whatever N is, see
-docs/performance.md), which no vectorisation removes. This module computes
-the same decision in scalar loops compiled by numba, so one MV step is one
-call: the cones from the raw obstacle arrays (Eq. 1-2), RV (Eq. 4), the
-exact candidates (vertices of RV, the wedge and the cone boundaries, the arc
-extremes), the fastest candidate outside the union (Eq. 3) by the same
-membership kernel, the widening of an empty wedge, and the
-max-time-to-collision fallback. TG (``_to_goal``) reuses it: the fastest
-admissible speed on the ray to the goal (``_fastest_on_ray``); failing
-that, the max-time-to-collision fallback with the fastest RAV velocity of
-the whole RV (MV's search of the wedge of half-angle pi) among its
-candidates, as the reference's ``to_goal``. tests/test_vo_compiled.py checks that both return
-the reference's choice (same fallback, same velocity to rounding) on
-seeded scenes, and that each chosen velocity passes the reference's exact
-membership test.
+References
+----------
+P. Fiorini and Z. Shiller, "Motion planning in dynamic environments using
+Velocity Obstacles", The International Journal of Robotics Research 17(7),
+760-772, 1998. The paper ("Motion Planning for Mobile Robots, Combining
+Artificial Potential Field and Velocity Obstacle Algorithms"), section 2.
 
-What differs from the reference is only what cannot change the answer:
+Conventions (units: metres, seconds, m/s)
+-----------------------------------------
+* The robot is a disc at ``p`` (2,) of radius ``r_R``. Obstacle ``i`` is a disc
+  at ``c_i`` of radius ``r_i`` moving with constant velocity ``u_i``. Every
+  obstacle is inflated to ``R_i = r_i + r_R + margin`` so the robot is a point.
+* ``v`` (absolute robot velocity) is in ``VO_i`` iff some ``t`` in
+  ``(0, horizon]`` has ``|(p - c_i) + t (v - u_i)| < R_i``. The inequality is
+  strict: grazing an inflated disc is safe, so every ``VO_i`` is open and RAV
+  is closed, which lets TG and MV attain their maxima exactly.
+  ``horizon = inf`` is the paper's untruncated cone.
+* A robot already inside (or touching) an inflated disc, ``|p - c_i| <= R_i``,
+  would find every velocity in the strict definition above. Instead ``VO_i`` is
+  then the open half-plane of velocities whose relative velocity ``v - u_i`` has
+  a strictly positive component towards ``c_i`` (moving deeper), whatever the
+  horizon; moving away or tangentially is allowed so the robot can get out.
+  A robot centred exactly on ``c_i`` has no "deeper": that ``VO_i`` is empty.
+* RV (reachable velocities) is the lens ``|v| <= max_speed`` and
+  ``|v - v_current| <= max_accel * dt``. If ``|v_current|`` exceeds
+  ``max_speed + max_accel * dt`` the lens is empty and the only answer is to
+  decelerate as hard as allowed (the "stop" fallback).
+* Membership tests on RV allow ``1e-12`` of the velocity scale for rounding.
 
-* no arc prefilter, covering-cone or quadtree pass over the candidates; the
-  membership test stops at the first cone that holds a point, and moves that
-  cone to the front of the order (a hit anywhere rejects the point, so the
-  order of the cones changes the cost only);
+Fallback chain of TG and MV (``FALLBACKS``)
+-------------------------------------------
+``"none"``    the strategy's exact optimum.
+``"widened"`` (MV only) the wedge held no RAV velocity; it is widened by
+              ``widen_step`` until it does, at most to ``pi`` (the whole RV).
+              The zero velocity belongs to every wedge, so this happens only
+              when stopping is unsafe or unreachable, or when
+              ``accept_stop=False`` refuses a stop as the wedge's answer.
+``"max_ttc"`` RAV is empty (MV), or the goal ray holds no RAV velocity (TG):
+              among RV samples and exact candidates, the velocity with the
+              largest time to collision, ties broken by the speed towards the
+              goal. The exact candidates include MV's optimum over the whole RV
+              when one exists, so this is in RAV whenever RAV is not empty.
+``"stop"``    RV is empty or nothing else is defined: the reachable velocity
+              closest to zero (brake as hard as allowed).
+
+How MV is found
+---------------
+RAV is RV minus a union of open cones, so its fastest point in a wedge is a
+vertex of the arrangement: a crossing of two boundary curves (cone edges,
+truncation circles, RV's two circles, the wedge's edges) or an extreme of an
+arc. One MV step is one compiled call: the cones from the raw obstacle
+arrays (only those that can meet RV), the candidates, each moved a nudge
+into its neighbouring sectors (rounding decides membership on a boundary),
+and the fastest candidate outside the union by the exact membership test.
+What keeps it fast without changing the answer:
+
+* the membership test stops at the first cone that holds a point and moves
+  that cone to the front of the order (a hit anywhere rejects the point);
 * each cone edge is first cut to its free pieces: the parts of its range in
-  RV that no other convex VO_j holds deeper than a margin (1e-9 of the
-  velocity scale plus the nudges; the depth inside a cone is the smaller of
-  two affine functions along a line, so each VO_j removes one interval).
-  Vertices and edge points off those pieces are not formed: they, and their
-  nudged copies, are inside some open VO_j, so never chosen. In a crowd this
-  removes nearly every cone-cone pair;
-* the candidate of largest speed is found in one pass instead of a sort (a
-  candidate slower than the fastest free one so far by more than the tie
-  tolerance is not tested);
+  RV that no other convex VO_j holds deeper than a margin (the depth inside
+  a cone is the smaller of two affine functions along a line, so each VO_j
+  removes one interval). Vertices off those pieces, and their nudged copies,
+  are inside some open VO_j, so never chosen and never formed;
+* the candidate of largest speed is found in one pass instead of a sort;
 * the max-time-to-collision fallback takes candidates in decreasing order of
   an upper bound and stops a candidate's minimum over the cones once it is
   below the tie band of the best one.
 
-Trigonometric functions come from LLVM's libm instead of numpy's, so
-velocities agree to a few ulps, not bit for bit.
+TG (``to_goal``) scans the goal ray exactly: each cone removes the open
+intervals of speed between its crossings with the ray.
 
-numba is imported by this module and research.maths.fields_kernel only;
-``research.planners`` imports them when a VO planner runs with ``vo.backend``
-"numba" (or "auto" with numba installed). The first call in a fresh checkout
-compiles (26-31 s on the project's machine, see the bench); the result is
-cached on disk next to this file (numba ``cache=True``) and later processes
-load it in about a second.
+Compilation
+-----------
+Every kernel is compiled for one signature (float64 scalars, C-contiguous
+float64 arrays: the entry points convert their arguments), on first use, and
+cached on disk next to this file (``cache=True``); later processes load the
+machine code. The few-line helpers are inlined into their callers instead of
+compiled on their own (numba's cost is mostly per compiled function).
+``warm_up`` compiles or loads everything on its own small scene.
 """
 
 from __future__ import annotations
@@ -56,13 +92,25 @@ import math
 import numpy as np
 from numba import njit
 
-# The reference's constants (research.maths.vo_numpy), repeated here
-# because numba freezes module globals at compile time.
+# numba freezes module globals at compile time: these are constants.
+# MV's tie rule: speeds closer than this are equal and the smaller angle to
+# the goal wins.
 SPEED_TIE_TOLERANCE = 1e-9  # [m/s]
+# Angles to the goal closer than this are equal too; the velocity more to the
+# left of the goal direction (larger ghat x v) then wins. Without it a scene
+# symmetric about the goal line (a disc centred on it) is decided by the last
+# ulp of atan2, which differs between maths libraries.
 ANGLE_TIE_TOLERANCE = 1e-9  # [rad]
+# Exact vertices lie on set boundaries where rounding decides membership; MV
+# and TG test copies moved this far (times the velocity scale) into each
+# neighbouring sector. About 1e6 ulps: beyond rounding, below any speed that
+# matters.
 _NUDGE = 1e-10  # [-] times the velocity scale
+# Points on a wedge edge have to count as in the wedge despite rounding.
 _WEDGE_TOLERANCE = 1e-12  # [rad]
+# Rounding allowance of RV membership.
 _RV_TOLERANCE = 1e-12  # [-] times the velocity scale
+# Two unit directions whose cross product is below this are parallel.
 _PARALLEL = 1e-12  # [-]
 # Free pieces kept per cone edge by _free_intervals (beyond: kept whole).
 _MAX_PIECES = 8
@@ -76,7 +124,7 @@ _TWO_PI = 2.0 * math.pi
 # --------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(inline="always")
 def _make_rv(vcx, vcy, vmax, reach):
     scale = max(vmax, math.hypot(vcx, vcy), reach)
     if not scale > 0.0:
@@ -84,14 +132,14 @@ def _make_rv(vcx, vcy, vmax, reach):
     return np.array([vmax, vcx, vcy, reach, _RV_TOLERANCE * scale, scale])
 
 
-@njit(cache=True)
+@njit(inline="always")
 def _in_rv(x, y, rv, slack):
     tol = rv[4] + slack
     dx, dy = x - rv[1], y - rv[2]
     return math.sqrt(x * x + y * y) <= rv[0] + tol and math.sqrt(dx * dx + dy * dy) <= rv[3] + tol
 
 
-@njit(cache=True)
+@njit(inline="always")
 def _stop_velocity(rv):
     speed = math.hypot(rv[1], rv[2])
     if speed <= rv[3]:
@@ -100,33 +148,39 @@ def _stop_velocity(rv):
     return rv[1] * f, rv[2] * f
 
 
-@njit(cache=True)
+@njit(inline="always")
 def _angle_to(x, y, gx, gy):
     return math.atan2(abs(gx * y - gy * x), (x * gx + y * gy) + 0.0)
 
 
-@njit(cache=True)
+@njit(inline="always")
 def _rotate(x, y, angle):
-    """(x, y) turned by ``angle`` [rad]: the reference's ``_rotate``."""
+    """(x, y) turned counter-clockwise by ``angle`` [rad]."""
     co, si = math.cos(angle), math.sin(angle)
     return co * x - si * y, si * x + co * y
 
 
-@njit(cache=True)
+@njit(inline="always")
 def _rv_is_empty(rv):
     """|v_current| beyond max_speed + max_accel dt: no reachable velocity
-    (the reference's ``_rv_is_empty``)."""
+    (Eq. 4's RV is empty)."""
     sx, sy = _stop_velocity(rv)
     return math.sqrt(sx * sx + sy * sy) > rv[0] + rv[4]
 
 
-@njit(cache=True)
+@njit(inline="always")
 def _unit(x, y, fx, fy):
     n = math.sqrt(x * x + y * y)
     if n > 0.0:
         return x / n, y / n
     return fx, fy
 
+
+# Compilation cost is mostly per compiled function: the few-line helpers are
+# inlined into their callers (numba's inline="always": compiled as part of
+# them, never on their own), and the helpers called with constant arguments
+# (a count of 0, a flag) carry their signature, since numba would otherwise
+# compile one specialisation per literal value seen at a call site.
 
 # --------------------------------------------------------------------------
 # Buffers: (capacity, columns) float arrays and a fill count. Hot helpers
@@ -135,7 +189,7 @@ def _unit(x, y, fx, fy):
 # --------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(inline="always")
 def _room(buf, n, extra):
     """``buf``, or a copy with room for ``extra`` more rows after row n."""
     if n + extra <= buf.shape[0]:
@@ -145,17 +199,17 @@ def _room(buf, n, extra):
     return new
 
 
-@njit(cache=True)
+@njit(inline="always")
 def _put_vertex(vb, nv, x, y, n1x, n1y, n2x, n2y, ax, ay):
     vb[nv, 0], vb[nv, 1], vb[nv, 2], vb[nv, 3] = x, y, n1x, n1y
     vb[nv, 4], vb[nv, 5], vb[nv, 6], vb[nv, 7] = n2x, n2y, ax, ay
     return nv + 1
 
 
-@njit(cache=True)
+@njit("int64(float64[:, ::1], int64, float64[:, ::1], int64, float64, boolean)", cache=True)
 def _put_nudged(cb, nc, vb, nv, delta, along):
-    """The reference's ``_nudged``, in its order: the vertices, then each of
-    the four sector copies of all of them, then (``along``) the two copies
+    """Vertices and their nudged copies, in this order: the vertices, then
+    each of the four sector copies of all of them, then (``along``) the two copies
     along the first curve. ``cb`` has room for nv * (7 if along else 5)."""
     for i in range(nv):
         cb[nc, 0], cb[nc, 1] = vb[i, 0], vb[i, 1]
@@ -176,7 +230,7 @@ def _put_nudged(cb, nc, vb, nv, delta, along):
     return nc
 
 
-@njit(cache=True)
+@njit("float64[:, ::1](float64[:, ::1], int64, float64, boolean)", cache=True)
 def _nudged(vb, nv, delta, along):
     cb = np.empty((nv * (7 if along else 5), 2))
     _put_nudged(cb, 0, vb, nv, delta, along)
@@ -208,24 +262,49 @@ def _cone_row(out, px, py, robot_radius, cx, cy, radius, ux, uy, margin):
     out[11] = (d - inflated) * (d + inflated)
 
 
-@njit(cache=True)
-def _entry_time(wx, wy, x0x, x0y, radius, gap):
-    """Earliest t >= 0 with |x0 + t w| < R: the reference's ``entry_times``."""
-    b = x0x * wx + x0y * wy
+@njit(inline="always")
+def _entry_root(a, b, cross, gap, radius):
+    """Earliest t >= 0 with |x0 + t w| < R [s] from a = |w|^2, b = x0 . w,
+    cross = x0 x w and gap = |x0|^2 - R^2: the entry root of
+    a t^2 + 2 b t + gap = 0. The discriminant is written a R^2 - (x0 x w)^2
+    (Lagrange's identity) because b^2 - a gap cancels catastrophically for far
+    obstacles, and the root as gap / (sqrt(disc) - b), which does not cancel
+    when b < 0. 0 when already inside and moving deeper, inf when never
+    (grazing does not count)."""
     if not b < 0.0:
         return math.inf
     if gap <= 0.0:
         return 0.0
-    cr = x0x * wy - x0y * wx
-    disc = (wx * wx + wy * wy) * (radius * radius) - cr * cr
+    disc = a * (radius * radius) - cross * cross
     if not disc > 0.0:
         return math.inf
     return gap / (math.sqrt(disc) - b)
 
 
+@njit(inline="always")
+def _entry_time(wx, wy, x0x, x0y, radius, gap):
+    """Earliest t >= 0 with |x0 + t w| < R [s] (the time to collision of
+    relative velocity w from relative position x0 = p - c_i; ``gap`` is
+    |x0|^2 - R^2): ``_entry_root`` of a = |w|^2, b = x0 . w, x0 x w."""
+    return _entry_root(wx * wx + wy * wy, x0x * wx + x0y * wy, x0x * wy - x0y * wx, gap, radius)
+
+
+@njit(cache=True)
+def _entry_times(a, b, cross, gap, radius):
+    """``_entry_root`` of every candidate k and disc i: a, b, cross (K, N),
+    gap, radius (N,); returns (K, N) [s]."""
+    out = np.empty(a.shape)
+    for k in range(a.shape[0]):
+        for i in range(a.shape[1]):
+            out[k, i] = _entry_root(a[k, i], b[k, i], cross[k, i], gap[i], radius[i])
+    return out
+
+
 @njit(cache=True)
 def _hit(wx, wy, x0x, x0y, radius, gap, horizon):
-    """w relative velocity in VO_i: the reference's ``_hit_kernel``."""
+    """Relative velocity w in VO_i (Eq. 1-2): its collision time is below
+    the horizon; with an infinite horizon, the same predicate without the
+    division (every finite collision time is below it)."""
     if math.isinf(horizon):
         b = x0x * wx + x0y * wy
         if not b < 0.0:
@@ -250,9 +329,12 @@ def _is_free(x, y, cd, order, horizon):
     return True
 
 
-@njit(cache=True)
+@njit("boolean(float64[::1], float64, float64, float64, float64, boolean)", cache=True)
 def _cone_meets_disc(c, cx, cy, radius, horizon, use_horizon):
-    """The reference's ``_cone_meets_disc`` for one cone row ``c``."""
+    """The cone row ``c`` can meet the disc (cx, cy, radius): the angle
+    from the axis to the disc, less the half-angle, leaves it within reach
+    (conservative by a relative 1e-9); with ``use_horizon``, a truncated cone
+    also must reach as far as the disc."""
     zx, zy = cx - c[0], cy - c[1]
     zn = math.sqrt(zx * zx + zy * zy)
     cos_phi = (zx * c[2] + zy * c[3]) / (zn if zn > 0.0 else 1.0)
@@ -296,8 +378,8 @@ def _misses_disc(px, py, robot_radius, cx, cy, radius, ux, uy, margin, bcx, bcy,
 
 @njit(cache=True)
 def _disc_inside_cone(c, cx, cy, radius, margin, horizon):
-    """The reference's ``_disc_inside_some_cone`` for one cone row: VO_i
-    holds the whole disc."""
+    """VO_i of the cone row ``c`` holds the whole disc (cx, cy, radius),
+    deeper than ``margin``: then no velocity of RV is free."""
     d, rad = c[5], c[6]
     inside = d <= rad
     truncated = math.isfinite(horizon) and not inside
@@ -324,7 +406,7 @@ def _disc_inside_cone(c, cx, cy, radius, margin, horizon):
 def _curves(cd, horizon):
     """Lines (L, 5): point, unit direction, lo (the ray is lambda >= lo), two
     per cone (+half-angle edge first). Circles (C, 3): centre, radius, the
-    truncation circles. The reference's ``_boundary_curves``."""
+    truncation circles: the boundary curves of the union (Eq. 3)."""
     m = cd.shape[0]
     lines = np.empty((2 * m, 5))
     finite = math.isfinite(horizon)
@@ -350,7 +432,7 @@ def _curves(cd, horizon):
     return lines, circles
 
 
-@njit(cache=True)
+@njit(inline="always")
 def _edge_direction(cd, i, e):
     """Unit direction of cone i's edge e of ``cd`` (0: the +half-angle edge)."""
     return _rotate(cd[i, 2], cd[i, 3], cd[i, 4] if e == 0 else -cd[i, 4])
@@ -367,7 +449,8 @@ def _truncation_circle(cd, i, horizon):
     return True, cd[i, 0] + cd[i, 7] / horizon, cd[i, 1] + cd[i, 8] / horizon, cd[i, 6] / horizon
 
 
-@njit(cache=True)
+@njit("int64(float64[:, ::1], int64, float64, float64, float64, float64, float64, float64, float64, "
+      "float64, float64, float64, float64[::1], float64, boolean, float64)", cache=True)
 def _line_line(vb, nv, p1x, p1y, d1x, d1y, lo1, p2x, p2y, d2x, d2y, lo2, rv, tol, along, floor):
     """Crossing of the rays p + lambda d, lambda >= lo, written to row nv of
     ``vb`` when in RV (slack ``tol``) and faster than ``floor``. Returns the
@@ -386,7 +469,8 @@ def _line_line(vb, nv, p1x, p1y, d1x, d1y, lo1, p2x, p2y, d2x, d2y, lo2, rv, tol
     return nv
 
 
-@njit(cache=True)
+@njit("int64(float64[:, ::1], int64, float64, float64, float64, float64, float64, float64, float64, "
+      "float64, float64, float64[::1], float64, float64)", cache=True)
 def _line_circle(vb, nv, px, py, dx, dy, lo, cx, cy, radius, sign, rv, tol, floor):
     """One of the two crossings (``sign``) of a ray and a circle; a
     near-tangent pair gives the tangent point. The along column holds the ray
@@ -407,7 +491,8 @@ def _line_circle(vb, nv, px, py, dx, dy, lo, cx, cy, radius, sign, rv, tol, floo
     return nv
 
 
-@njit(cache=True)
+@njit("int64(float64[:, ::1], int64, float64, float64, float64, float64, float64, float64, float64, "
+      "float64[::1], float64, float64, boolean)", cache=True)
 def _circle_circle(vb, nv, c1x, c1y, r1, c2x, c2y, r2, sign, rv, tol, floor, in_rv_only):
     """One of the two crossings (``sign``: + the left of c1 -> c2) of two
     circles; kept when in RV (slack ``tol``) and faster than ``floor``, or
@@ -450,8 +535,8 @@ def _arc_extremes(cb, nc, circles, gx, gy, delta):
 
 @njit(cache=True)
 def _line_ranges(lines, rv, slack):
-    """The reference's ``_line_ranges_in_rv``: (L, 4) meets, the largest |v| of
-    the ray within RV, and the lambda range [lo, hi] of that part."""
+    """Each ray's part within RV: (L, 4) meets, the largest |v| of the ray
+    within RV, and the lambda range [lo, hi] of that part."""
     out = np.empty((lines.shape[0], 4))
     for i in range(lines.shape[0]):
         px, py, dx, dy = lines[i, 0], lines[i, 1], lines[i, 2], lines[i, 3]
@@ -479,7 +564,7 @@ def _line_ranges(lines, rv, slack):
 
 @njit(cache=True)
 def _circle_ranges(circles, rv, slack):
-    """The reference's ``_circles_in_rv``: (C, 2) meets, an upper bound of |v|."""
+    """Each circle against RV: (C, 2) meets, an upper bound of |v| on it."""
     out = np.empty((circles.shape[0], 2))
     for i in range(circles.shape[0]):
         mx, my, rho = circles[i, 0], circles[i, 1], circles[i, 2]
@@ -496,11 +581,11 @@ def _circle_ranges(circles, rv, slack):
 
 
 # --------------------------------------------------------------------------
-# The scene: candidates independent of the wedge (reference: _build_scene)
+# The scene: candidates independent of the wedge
 # --------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(inline="always")
 def _rv_circles(rv):
     base = np.empty((2, 3))
     base[0, 0], base[0, 1], base[0, 2] = 0.0, 0.0, rv[0]
@@ -510,8 +595,7 @@ def _rv_circles(rv):
 
 @njit(cache=True)
 def _lens_candidates(rv, gx, gy, delta, tol):
-    """RV's two corners (nudged, whatever their RV membership, as the
-    reference), the extremes of its arcs, 0, v_current and the stop velocity."""
+    """RV's two corners (nudged, whatever their RV membership), the extremes of its arcs, 0, v_current and the stop velocity."""
     vb, nv = np.empty((2, 8)), 0
     for sign in (1.0, -1.0):
         nv = _circle_circle(vb, nv, 0.0, 0.0, rv[0], rv[1], rv[2], rv[3], sign, rv, tol, -math.inf, False)
@@ -527,8 +611,7 @@ def _lens_candidates(rv, gx, gy, delta, tol):
 
 @njit(cache=True)
 def _fixed_candidates(cd, lines, circles, rv, gx, gy, delta, tol, lens, pieces, count):
-    """The candidates that do not depend on the wedge (the reference's
-    ``_build_scene``): the lens's, each cone edge with each RV circle, the
+    """The candidates that do not depend on the wedge: the lens's, each cone edge with each RV circle, the
     apexes of moving cones and a copy behind each, each truncation circle
     with each RV circle, and the truncation circles' extremes. Points of a
     cone edge off its free pieces are left out (they are not free)."""
@@ -577,7 +660,7 @@ def _fixed_candidates(cd, lines, circles, rv, gx, gy, delta, tol, lens, pieces, 
 @njit(cache=True)
 def _wedge_candidates(alpha, gx, gy, lines, circles, rv, delta, tol, pieces, count):
     """Vertices on the wedge edges with every moving cone edge, RV circle and
-    truncation circle, nudged (the reference's ``_wedge_candidates``)."""
+    truncation circle, nudged."""
     if alpha >= _PI:
         return np.empty((0, 2))
     nw = 1 if alpha <= 0.0 else 2
@@ -621,8 +704,8 @@ def _wedge_candidates(alpha, gx, gy, lines, circles, rv, delta, tol, pieces, cou
 
 @njit(cache=True)
 def _select_fastest(pts, gx, gy, alpha, rv, cd, order, horizon):
-    """The reference's ``_select_fastest``: of the candidates in RV, in the
-    wedge and outside the union, the fastest; speeds within
+    """MV's choice among candidates: of those in RV, in the wedge and
+    outside the union, the fastest; speeds within
     SPEED_TIE_TOLERANCE of the fastest tie and the smallest angle to the goal
     wins; angles within ANGLE_TIE_TOLERANCE tie and the largest ghat x v
     (leftmost) wins. One pass instead of a sort: a candidate slower than the
@@ -642,7 +725,7 @@ def _select_fastest(pts, gx, gy, alpha, rv, cd, order, horizon):
             free[i] = True
             best = max(best, s)
     # The smallest angle among the band's free candidates, then its angle
-    # ties: the most to the left of the goal direction wins (the reference).
+    # ties: the most to the left of the goal direction wins.
     low = math.inf
     for i in range(m):
         if free[i]:
@@ -744,7 +827,7 @@ def _free_intervals(lines, ranges, cd, horizon, margin, order):
     return pieces, count
 
 
-@njit(cache=True)
+@njit(inline="always")
 def _half_line(a, b, margin, lo, hi):
     """(lo, hi) intersected with {lambda : a + b lambda >= margin}."""
     if b > 0.0:
@@ -756,13 +839,13 @@ def _half_line(a, b, margin, lo, hi):
     return math.inf, -math.inf
 
 
-@njit(cache=True)
+@njit(inline="always")
 def _along(line, x, y):
     """The parameter lambda of the point (x, y) of a line row."""
     return (x - line[0]) * line[2] + (y - line[1]) * line[3]
 
 
-@njit(cache=True)
+@njit(inline="always")
 def _on_piece(pieces, count, i, lam):
     for p in range(count[i]):
         if pieces[i, p, 0] <= lam <= pieces[i, p, 1]:
@@ -772,8 +855,8 @@ def _on_piece(pieces, count, i, lam):
 
 @njit(cache=True)
 def _pairwise_vertices(floor, lines, ranges, circles, cranges, rv, delta, cd, horizon, pieces, count):
-    """Cone-cone vertices faster than ``floor`` inside RV, in the reference's
-    order (static rays with moving rays, moving ray pairs with distinct
+    """Cone-cone vertices faster than ``floor`` inside RV, in this order
+    (static rays with moving rays, moving ray pairs with distinct
     apexes, rays with circles, circle pairs), except crossings of cone edges
     off their free pieces (``_free_intervals``), which are not free. Returns
     (V, 8) vertex rows."""
@@ -850,8 +933,8 @@ def _fresh(pts, gx, gy, known_empty):
 
 @njit(cache=True)
 def _rv_samples(rv, n_headings, n_speeds):
-    """The reference's ``reachable_velocity_samples``: with RV empty, the
-    single velocity closest to zero."""
+    """The polar grid of ``reachable_velocity_samples`` (Eq. 4); with RV
+    empty, the single velocity closest to zero."""
     sx, sy = _stop_velocity(rv)
     if _rv_is_empty(rv):
         out = np.empty((1, 2))
@@ -962,7 +1045,10 @@ def _fallback(rv, lens, cd_ttc, gx, gy, n_headings, n_speeds):
 @njit(cache=True)
 def _fastest_in_wedge(alpha, known_empty, gx, gy, rv, delta, tol, fixed, lines, ranges, circles, cranges,
                       cd, order, horizon, pieces, count, memo_floor, memo):
-    """The reference's ``_fastest_in_wedge``. ``memo_floor``/``memo``: the
+    """MV in the wedge of half-angle ``alpha`` around the goal direction:
+    the fastest free candidate, cheap ones first, then the cone-cone
+    vertices faster than it. ``known_empty``: a half-angle whose wedge held
+    nothing free (its candidates are skipped), or -1. ``memo_floor``/``memo``: the
     pairwise vertices of this decision and the floor they were formed for.
     Returns (found, x, y, memo_floor, memo)."""
     wedge = _wedge_candidates(alpha, gx, gy, lines, circles, rv, delta, tol, pieces, count)
@@ -996,7 +1082,7 @@ def _fastest_in_wedge(alpha, known_empty, gx, gy, rv, delta, tol, fixed, lines, 
     return found, bx, by, memo_floor, memo
 
 
-@njit(cache=True)
+@njit(inline="always")
 def _accepted(ok, x, y, accept_stop):
     """A wedge's answer counts: found, and not a stop unless stops are accepted."""
     return ok and (accept_stop or math.sqrt(x * x + y * y) > SPEED_TIE_TOLERANCE)
@@ -1029,8 +1115,8 @@ def _setup(p, g, vc, max_speed, max_accel, dt, robot_radius, centers, radii, vel
     cd, cd_ttc = np.empty((16, 12)), np.empty((16, 12))
     m = mt = 0
     blocked = False
-    # (an empty RV keeps nothing; the loop's bound says so, not an if around
-    # the loop, which made this pass 15 % slower at N = 1000)
+    # (an empty RV keeps nothing; the loop's bound says so rather than an if
+    # around the loop, which numba compiles into a slower loop)
     for i in range(centers.shape[0] if not _rv_is_empty(rv) else 0):
         if _misses_disc(px, py, robot_radius, centers[i, 0], centers[i, 1], radii[i], velocities[i, 0],
                         velocities[i, 1], margin, bcx, bcy, brad):
@@ -1123,7 +1209,7 @@ def _max_velocity(p, g, vc, max_speed, max_accel, dt, robot_radius, centers, rad
 
 @njit(cache=True)
 def _fastest_on_ray(gx, gy, rv, cd, horizon):
-    """The reference's ``_fastest_on_ray``: the largest admissible speed s
+    """TG's ray scan (section 2.3.1): the largest admissible speed s
     with s * (gx, gy) in RV and outside every VO_i of ``cd``. Returns
     (found, s).
 
@@ -1233,8 +1319,7 @@ def _to_goal(p, g, vc, max_speed, max_accel, dt, robot_radius, centers, radii, v
     """The whole TG decision; returns (vx, vy, fallback code, half-angle
     used): the fastest admissible velocity on the ray to the goal, else the
     max-time-to-collision velocity among RV samples, the lens candidates and
-    the fastest RAV velocity of the whole RV (the reference's ``to_goal``),
-    else stop."""
+    the fastest RAV velocity of the whole RV, else stop."""
     rv, gx, gy, cd, cd_ttc, blocked = _setup(p, g, vc, max_speed, max_accel, dt, robot_radius, centers, radii,
                                              velocities, horizon, margin)
     if _rv_is_empty(rv):
@@ -1282,7 +1367,7 @@ def _approach(vx, vy, px, py, robot_radius, cx, cy, radius, ux, uy, margin):
     if (wx * wx + wy * wy) * (inflated * inflated) - cr * cr > 0.0:
         return True, rx, ry, inflated
     # Touching and moving deeper with the discriminant rounded to 0: still a
-    # hit for the reference (gap <= 0), decided on its exact gap.
+    # hit (gap <= 0), decided on its exact gap.
     if rx * rx + ry * ry <= inflated * inflated * (1.0 + 1e-9):
         d = math.hypot(rx, ry)
         return (d - inflated) * (d + inflated) <= 0.0, rx, ry, inflated
@@ -1292,7 +1377,7 @@ def _approach(vx, vy, px, py, robot_radius, cx, cy, radius, ux, uy, margin):
 @njit(cache=True)
 def _min_collision_time(vx, vy, px, py, robot_radius, centers, radii, velocities, margin):
     """Earliest entry of the constant velocity (vx, vy) into any inflated disc,
-    the horizon ignored (the reference's ``time_to_collision``); only the
+    the horizon ignored; only the
     obstacles it hits (``_approach``) get a distance and an entry time."""
     best = math.inf
     for i in range(centers.shape[0]):
@@ -1308,7 +1393,7 @@ def _min_collision_time(vx, vy, px, py, robot_radius, centers, radii, velocities
 
 @njit(cache=True)
 def _in_union(vx, vy, px, py, robot_radius, centers, radii, velocities, margin, horizon):
-    """(vx, vy) in some VO_i (Eq. 3), the reference's ``in_union``: a hit
+    """(vx, vy) in some VO_i (Eq. 3): a hit
     (``_approach``), entered before the horizon."""
     for i in range(centers.shape[0]):
         hit, rx, ry, inflated = _approach(vx, vy, px, py, robot_radius, centers[i, 0], centers[i, 1], radii[i],
@@ -1355,12 +1440,19 @@ def max_velocity(
     centers, radii, velocities, *, horizon: float, margin: float, half_angle: float, widen_step: float,
     accept_stop: bool, n_headings: int, n_speeds: int,
 ) -> tuple[np.ndarray, str, float]:
-    """MV (section 2.3.2) from the raw obstacle arrays: what
-    ``research.maths.vo_numpy.max_velocity`` returns for the cones
-    ``velocity_obstacles(position, robot_radius, centers, radii, velocities,
-    horizon=horizon, margin=margin)``, as (velocity (2,) [m/s], fallback,
-    half-angle used [rad]). Units and arguments as there; inputs are trusted
-    to be finite (the simulator's observation), their shapes are checked."""
+    """MV (section 2.3.2): the fastest velocity of RAV (Eq. 4) within
+    ``half_angle`` [rad] of the goal direction, ties to the smaller angle to
+    the goal, then to the left; the fallbacks of the module docstring.
+
+    position, goal, v_current (2,) [m], [m], [m/s]; max_speed [m/s];
+    max_accel [m/s^2]; dt [s]; robot_radius [m]; centers (N, 2) [m], radii
+    (N,) [m], velocities (N, 2) [m/s] of the obstacles; horizon [s] > 0 of
+    the cones (inf: untruncated); margin [m] added to every inflated radius;
+    widen_step [rad] per widening of an empty wedge; accept_stop: whether
+    the zero velocity answers a wedge; n_headings, n_speeds: the RV samples
+    of the max-time-to-collision fallback. Returns (velocity (2,) [m/s],
+    fallback, half-angle used [rad]). Inputs are trusted to be finite (the
+    simulator's observation); their shapes are checked."""
     if not (half_angle >= 0.0 and widen_step > 0.0 and horizon > 0.0 and n_headings >= 1 and n_speeds >= 1):
         raise ValueError(
             f"need half_angle >= 0, widen_step > 0, horizon > 0, n_headings and n_speeds >= 1; got {half_angle!r}, "
@@ -1379,9 +1471,10 @@ def to_goal(
     position, goal, v_current, max_speed: float, max_accel: float, dt: float, robot_radius: float,
     centers, radii, velocities, *, horizon: float, margin: float, n_headings: int, n_speeds: int,
 ) -> tuple[np.ndarray, str, float]:
-    """TG (section 2.3.1) from the raw obstacle arrays: what
-    ``research.maths.vo_numpy.to_goal`` returns for the same cones, as
-    ``max_velocity`` does for MV."""
+    """TG (section 2.3.1): the fastest velocity of RAV (Eq. 4) on the ray
+    from 0 towards the goal; else the max-time-to-collision fallback, whose
+    candidates include MV's optimum over the whole RV. Arguments and result
+    as ``max_velocity``."""
     if not (horizon > 0.0 and n_headings >= 1 and n_speeds >= 1):
         raise ValueError(f"need horizon > 0, n_headings and n_speeds >= 1; got {horizon!r}, {n_headings!r}, "
                          f"{n_speeds!r}")
@@ -1395,7 +1488,8 @@ def to_goal(
 
 def time_to_collision(v, position, robot_radius: float, centers, radii, velocities, margin: float) -> float:
     """Earliest time [s] holding velocity ``v`` (2,) enters an inflated disc;
-    inf if never (the reference's ``time_to_collision`` of one velocity)."""
+    inf if never (grazing does not count), 0 if already inside a disc and
+    moving deeper. The horizon does not cut it."""
     c, r, u = _obstacles(centers, radii, velocities)
     v, p = _vec(v), _vec(position)
     return _min_collision_time(v[0], v[1], p[0], p[1], float(robot_radius), c, r, u, float(margin))
@@ -1408,14 +1502,52 @@ def in_union(v, position, robot_radius: float, centers, radii, velocities, margi
     return _in_union(v[0], v[1], p[0], p[1], float(robot_radius), c, r, u, float(margin), float(horizon))
 
 
+def entry_times(a, b, cross, gap, radius) -> np.ndarray:
+    """Earliest time [s] of entry into each disc of each candidate: a = |w|^2,
+    b = x0 . w and cross = x0 x w (K, N) of the relative motion x0 + t w,
+    gap = |x0|^2 - R^2 and radius R (N,) [m]. Returns (K, N): 0 when already
+    inside and moving deeper, inf when never (grazing does not count). The
+    collision time of every other entry point, for callers that have the
+    products already (research.planners.baselines.dwa's rollouts)."""
+    a, b, cross = (np.ascontiguousarray(x, dtype=float) for x in (a, b, cross))
+    gap, radius = np.ascontiguousarray(gap, dtype=float), np.ascontiguousarray(radius, dtype=float)
+    if a.ndim != 2 or b.shape != a.shape or cross.shape != a.shape or gap.shape != (a.shape[1],) or \
+            radius.shape != gap.shape:
+        raise ValueError(f"a, b, cross {a.shape}, {b.shape}, {cross.shape}; gap {gap.shape}, radius "
+                         f"{radius.shape} disagree")
+    return _entry_times(a, b, cross, gap, radius)
+
+
+def reachable_velocity_samples(v_current, max_speed: float, max_accel: float, dt: float, *, n_headings: int,
+                               n_speeds: int) -> np.ndarray:
+    """A polar grid of velocities covering RV (Eq. 4), for drawing, for the
+    max-time-to-collision fallback and for DWA's window.
+
+    RV is convex, so it is star-shaped from any of its points. The grid is
+    centred on q0 = v_current (or, if v_current is faster than max_speed, on
+    the RV point closest to zero): ``n_headings`` equally spaced headings, and
+    on each ``n_speeds`` equally spaced points from q0 out to the RV boundary
+    in that heading, pulled in by the rounding allowance. q0 first, then the
+    grid, then v_current and the zero velocity, each when in RV. If RV is
+    empty the single sample is the velocity reachable in one step closest to
+    zero. v_current (2,) [m/s]; max_speed [m/s]; max_accel [m/s^2]; dt [s].
+    Returns (K, 2) [m/s], K <= n_headings * n_speeds + 3."""
+    if not (n_headings >= 1 and n_speeds >= 1):
+        raise ValueError(f"n_headings and n_speeds must be >= 1, got {n_headings!r}, {n_speeds!r}")
+    v = _vec(v_current)
+    return _rv_samples(_make_rv(v[0], v[1], float(max_speed), float(max_accel) * float(dt)), int(n_headings),
+                       int(n_speeds))
+
+
 # --------------------------------------------------------------------------
 # The velocity-space picture of the log
 # --------------------------------------------------------------------------
 
 
 @njit(cache=True)
-def _picture(px, py, vcx, vcy, max_speed, max_accel, dt, robot_radius, centers, radii, velocities, horizon,
-             margin, n_headings, n_speeds):
+def _cone_edges(px, py, robot_radius, centers, radii, velocities, margin):
+    """(apex, left edge, right edge) (N, 2) each of every VO_i (Eq. 1-2) and
+    the (N, 12) cone rows."""
     n = centers.shape[0]
     apex, left, right = np.empty((n, 2)), np.empty((n, 2)), np.empty((n, 2))
     cones = np.empty((n, 12))
@@ -1426,47 +1558,72 @@ def _picture(px, py, vcx, vcy, max_speed, max_accel, dt, robot_radius, centers, 
         apex[i, 0], apex[i, 1] = c[0], c[1]
         left[i, 0], left[i, 1] = _rotate(c[2], c[3], c[4])
         right[i, 0], right[i, 1] = _rotate(c[2], c[3], -c[4])
+    return apex, left, right, cones
+
+
+@njit(cache=True)
+def _picture(px, py, vcx, vcy, max_speed, max_accel, dt, robot_radius, centers, radii, velocities, horizon,
+             margin, n_headings, n_speeds):
+    apex, left, right, cones = _cone_edges(px, py, robot_radius, centers, radii, velocities, margin)
     samples = _rv_samples(_make_rv(vcx, vcy, max_speed, max_accel * dt), n_headings, n_speeds)
     keep = np.ones(samples.shape[0], dtype=np.bool_)
-    order = np.argsort(-cones[:, 4]) if n else np.empty(0, dtype=np.int64)
+    order = np.argsort(-cones[:, 4]) if centers.shape[0] else np.empty(0, dtype=np.int64)
     for k in range(samples.shape[0]):
         keep[k] = _is_free(samples[k, 0], samples[k, 1], cones, order, horizon)
     return apex, left, right, samples[keep]
 
 
+def cone_edges(position, robot_radius: float, centers, radii, velocities, margin: float):
+    """The velocity obstacle of every obstacle (Eq. 1-2) as drawn: its apex
+    u_i and the unit directions of its two edges, the axis from p to c_i
+    turned by +asin(R_i / |c_i - p|) (left) and by minus it (right), with
+    R_i = r_i + r_R + margin; half-angle pi/2 (the boundary of a half-plane)
+    when the robot is inside. Each (N, 2); apex [m/s], edges [-]."""
+    c, r, u = _obstacles(centers, radii, velocities)
+    p = _vec(position)
+    apex, left, right, _ = _cone_edges(p[0], p[1], float(robot_radius), c, r, u, float(margin))
+    return apex, left, right
+
+
 def picture(position, v_current, max_speed: float, max_accel: float, dt: float, robot_radius: float, centers,
             radii, velocities, *, horizon: float, margin: float, n_headings: int, n_speeds: int):
-    """What research.planners.vo.velocity_picture draws with
-    the reference: every cone's apex and the unit directions of its two edges
-    (N, 2) each [m/s], and the RV samples (Eq. 4) outside the union, RAV
-    (K, 2) [m/s], in the order of ``reachable_velocity_samples``."""
+    """The velocity-space picture of one step: ``cone_edges`` (N, 2) each, and
+    the RV samples (Eq. 4) outside the union (Eq. 3), RAV (K, 2) [m/s], in the
+    order of ``reachable_velocity_samples``."""
     c, r, u = _obstacles(centers, radii, velocities)
     p, v = _vec(position), _vec(v_current)
     return _picture(p[0], p[1], v[0], v[1], float(max_speed), float(max_accel), float(dt), float(robot_radius), c, r,
                     u, float(horizon), float(margin), int(n_headings), int(n_speeds))
 
 
-def warm_up(obs=None) -> None:
-    """Call every entry point once, on ``obs`` or a small seeded scene (10
-    moving discs), with the default VO settings: numba then loads their
-    machine code from its on-disk cache, or compiles it on a fresh checkout,
-    here instead of in the first step that needs it. research's sweep
-    launcher runs it in each worker as the worker starts
-    (``research.run.warm_up``)."""
+# The warm-up scene: four discs ahead of a robot moving towards its goal, two
+# static and two moving, one across the goal line, so that MV's first wedge
+# is blocked and every stage of the decision runs.
+_WARM_CENTERS = np.array([[1.0, 0.0], [1.2, 0.6], [0.6, -0.5], [2.0, 0.3]])
+_WARM_RADII = np.array([0.3, 0.2, 0.2, 0.25])
+_WARM_VELOCITIES = np.array([[0.0, 0.0], [0.0, 0.0], [0.0, 0.4], [-0.3, 0.0]])
+
+
+def warm_up() -> None:
+    """Call every entry point once with the default VO settings, on the
+    module's own small scene: numba then loads their machine code from its
+    on-disk cache, or compiles it on a fresh checkout, here instead of in the
+    first step that needs it. research's sweep launcher runs it in each
+    worker as the worker starts (``research.run.warm_up``)."""
     from research.config import VOConfig
 
-    if obs is None:
-        from research.bench.scenes import scene
-
-        obs, _ = scene(10, moving=True, seed=0)
     c = VOConfig()
-    disc = (obs.position, obs.radius, obs.obstacle_centers, obs.obstacle_radii, obs.obstacle_velocities)
-    max_velocity(obs.position, obs.goal, obs.velocity, obs.max_speed, obs.max_accel, obs.dt, obs.radius,
-                 *disc[2:], horizon=c.horizon, margin=c.margin, half_angle=c.half_angle, widen_step=c.widen_step,
+    position, goal, velocity = np.zeros(2), np.array([4.0, 0.0]), np.array([0.5, 0.0])
+    max_speed, max_accel, dt, radius = 1.0, 2.0, 0.1, 0.2
+    scene = (_WARM_CENTERS, _WARM_RADII, _WARM_VELOCITIES)
+    step = (position, goal, velocity, max_speed, max_accel, dt, radius, *scene)
+    max_velocity(*step, horizon=c.horizon, margin=c.margin, half_angle=c.half_angle, widen_step=c.widen_step,
                  accept_stop=c.accept_stop, n_headings=c.n_headings, n_speeds=c.n_speeds)
-    to_goal(obs.position, obs.goal, obs.velocity, obs.max_speed, obs.max_accel, obs.dt, obs.radius, *disc[2:],
-            horizon=c.horizon, margin=c.margin, n_headings=c.n_headings, n_speeds=c.n_speeds)
-    time_to_collision(obs.velocity, *disc, c.margin)
-    in_union(obs.velocity, *disc, c.margin, c.horizon)
-    picture(obs.position, obs.velocity, obs.max_speed, obs.max_accel, obs.dt, obs.radius, *disc[2:],
-            horizon=c.horizon, margin=c.margin, n_headings=c.n_headings, n_speeds=c.n_speeds)
+    to_goal(*step, horizon=c.horizon, margin=c.margin, n_headings=c.n_headings, n_speeds=c.n_speeds)
+    time_to_collision(velocity, position, radius, *scene, c.margin)
+    in_union(velocity, position, radius, *scene, c.margin, c.horizon)
+    picture(position, velocity, max_speed, max_accel, dt, radius, *scene, horizon=c.horizon, margin=c.margin,
+            n_headings=c.n_headings, n_speeds=c.n_speeds)
+    entry_times(np.ones((2, 3)), -np.ones((2, 3)), np.zeros((2, 3)), np.ones(3), np.ones(3))
+    reachable_velocity_samples(velocity, max_speed, max_accel, dt, n_headings=c.n_headings, n_speeds=c.n_speeds)
+    cone_edges(position, radius, *scene, c.margin)

@@ -25,7 +25,7 @@ Builder = Callable[[PlannerConfig, GainsConfig], Planner]
 
 REGISTRY: dict[str, tuple[type[PlannerConfig], Builder]] = {
     "apf": (APFPlannerConfig, lambda p, g: APF(g)),
-    "iapf": (IAPFPlannerConfig, lambda p, g: IAPF(g, p.backend)),
+    "iapf": (IAPFPlannerConfig, lambda p, g: IAPF(g)),
     "vo_tg": (VOPlannerConfig, lambda p, g: VOPlanner(p.vo, "tg")),
     "vo_mv": (VOPlannerConfig, lambda p, g: VOPlanner(p.vo, "mv")),
     "iapf_sa": (IAPFSAPlannerConfig, lambda p, g: IAPFSA(g, p.stuck, p.sa)),

@@ -22,29 +22,26 @@ MVVO -> IAPF ("escaped") once all of
 4. after a trap: the robot is at least ``leave_distance`` from the point where
    it was trapped and that much closer to the goal than it was there (a robot
    that has only side-stepped the trap would fall back into it).
-1 and 4 are the hysteresis that keeps the mode from chattering. Tests 2 and
-3, MVVO itself and IAPF's force (eq. 13/14 + 15) run on the backend
-``VOConfig.backend`` names (``UnionTests``; research.maths.fields_kernel for the
-force and its collision check on numba, one call). The ``iapf`` planner
-picks its field's backend with its own ``planner.backend``.
+1 and 4 are the hysteresis that keeps the mode from chattering. Test 3 and
+MVVO itself are research.maths.velocity_obstacles' (through
+research.planners.vo); IAPF's force (eq. 13/14 + 15) and test 2, the time to
+collision of its command, are one compiled call
+(research.planners.apf.field_and_collision).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from functools import cached_property
-from types import ModuleType
 from typing import ClassVar
 
 import numpy as np
 
-from research.maths import vo_numpy as vo
 from research.config import GainsConfig, HybridConfig, StuckConfig, VOConfig
-from research.world.geometry import unit
-from research.maths.potential_fields import field_step
-from research.planners.base import Diagnostics, Forces, Observation
-from research.planners.vo import choose_velocity, compiled_backend, observation_cones
 from research.maths.stuck import StuckDetector, StuckState
+from research.planners.apf import field_and_collision
+from research.planners.base import Diagnostics, Forces, Observation
+from research.planners.vo import choose_velocity, in_union
+from research.world.geometry import unit
 
 ESCAPED = "escaped"
 COLLISION_RISK = "collision_risk"
@@ -55,53 +52,17 @@ def goal_velocity(obs: Observation) -> np.ndarray:
     return obs.max_speed * unit(obs.goal - obs.position)
 
 
-def goal_direction_is_safe(obs: Observation, cones: "vo.Cones") -> bool:
+def goal_direction_is_safe(obs: Observation, cfg: VOConfig) -> bool:
     """The goal velocity is outside the VO union (eq. 3)."""
-    return not bool(vo.in_union(goal_velocity(obs)[None, :], cones)[0])
+    return not in_union(goal_velocity(obs), obs, cfg)
 
 
-def collides_within(command: np.ndarray, cones: "vo.Cones", horizon: float) -> bool:
-    """Holding ``command`` would enter an inflated obstacle within ``horizon`` [s]."""
-    if horizon <= 0.0 or cones.n == 0:
-        return False
-    return bool(vo.time_to_collision(command[None, :], cones)[0] < horizon)
-
-
-@dataclass(frozen=True)
-class UnionTests:
-    """The switching rules' questions about one observation's VO union, on
-    the backend of ``cfg``. ``compiled``: research.maths.velocity_obstacles, which answers
-    from the raw obstacle arrays and builds no cones; None: the reference,
-    whose cones are built on first need and shared with the MV decision."""
-
-    obs: Observation
-    cfg: VOConfig
-    compiled: ModuleType | None
-
-    @cached_property
-    def cones(self) -> "vo.Cones | None":
-        """The reference's cones; None with the compiled backend (MV then
-        draws its own picture, when read)."""
-        return observation_cones(self.obs, self.cfg) if self.compiled is None else None
-
-    def iapf_command(self, gains: GainsConfig, horizon: float) -> tuple[np.ndarray, Forces, bool]:
-        """IAPF's command and forces (eq. 8) and whether holding the command
-        would hit an obstacle within ``horizon`` [s]; compiled, one call."""
-        if self.compiled is None:
-            command, forces = field_step(self.obs, gains)
-            return command, forces, horizon > 0.0 and collides_within(command, self.cones, horizon)
-        from research.maths import fields_kernel as apf_compiled
-
-        command, forces, ttc = apf_compiled.field_and_collision(self.obs, gains, self.cfg.margin)
-        return command, forces, horizon > 0.0 and ttc < horizon
-
-    def goal_direction_is_safe(self) -> bool:
-        """The goal velocity is outside the VO union (eq. 3)."""
-        if self.compiled is None:
-            return goal_direction_is_safe(self.obs, self.cones)
-        o = self.obs
-        return not self.compiled.in_union(goal_velocity(o), o.position, o.radius, o.obstacle_centers, o.obstacle_radii,
-                                          o.obstacle_velocities, self.cfg.margin, self.cfg.horizon)
+def iapf_command(obs: Observation, gains: GainsConfig, cfg: VOConfig, horizon: float
+                 ) -> tuple[np.ndarray, Forces, bool]:
+    """IAPF's command and forces (eq. 8) and whether holding the command would
+    hit an obstacle within ``horizon`` [s], in one compiled call."""
+    command, forces, ttc = field_and_collision(obs, gains, cfg.margin)
+    return command, forces, horizon > 0.0 and ttc < horizon
 
 
 @dataclass(frozen=True)
@@ -123,28 +84,24 @@ class IAPFMVVO:
     modes: ClassVar[tuple[str, ...]] = ("iapf", "mvvo")
     can_escape: ClassVar[bool] = True
 
-    def __post_init__(self) -> None:
-        compiled_backend(self.vo_cfg)  # a wrong backend, or numba missing, stops before the episode
-
     def reset(self, obs: Observation, rng: np.random.Generator) -> HybridState:
         return HybridState("iapf", StuckDetector(self.stuck_cfg, obs.dt).reset(obs.position), None, 0.0)
 
-    def _mvvo(self, obs: Observation, state: HybridState, event: str | None, union: UnionTests):
-        command, picture = choose_velocity(obs, self.vo_cfg, "mv", union.cones)
+    def _mvvo(self, obs: Observation, state: HybridState, event: str | None):
+        command, picture = choose_velocity(obs, self.vo_cfg, "mv")
         return command, state, Diagnostics("mvvo", command, vo=picture, event=event)
 
     def step(self, obs: Observation, state: HybridState):
         detector = StuckDetector(self.stuck_cfg, obs.dt)
-        union = UnionTests(obs, self.vo_cfg, compiled_backend(self.vo_cfg))
-        command, forces, risky = union.iapf_command(self.gains, self.hybrid.safety_horizon)
+        command, forces, risky = iapf_command(obs, self.gains, self.vo_cfg, self.hybrid.safety_horizon)
 
         if state.mode == "iapf":
             stuck, reason = detector.update(state.stuck, obs.position)
             if reason is not None:
                 distance = float(np.hypot(*(obs.goal - obs.position)))
-                return self._mvvo(obs, HybridState("mvvo", stuck, obs.position, obs.time, distance), reason, union)
+                return self._mvvo(obs, HybridState("mvvo", stuck, obs.position, obs.time, distance), reason)
             if risky:
-                return self._mvvo(obs, HybridState("mvvo", stuck, None, obs.time), COLLISION_RISK, union)
+                return self._mvvo(obs, HybridState("mvvo", stuck, None, obs.time), COLLISION_RISK)
             return command, replace(state, stuck=stuck), Diagnostics("iapf", command, forces=forces)
 
         leave = self.hybrid.leave_distance
@@ -156,8 +113,8 @@ class IAPFMVVO:
             obs.time - state.mvvo_since >= self.hybrid.min_dwell
             and not risky
             and past_trap
-            and union.goal_direction_is_safe()
+            and goal_direction_is_safe(obs, self.vo_cfg)
         ):
             back = HybridState("iapf", detector.reset(obs.position), None, 0.0)
             return command, back, Diagnostics("iapf", command, forces=forces, event=ESCAPED)
-        return self._mvvo(obs, state, None, union)
+        return self._mvvo(obs, state, None)

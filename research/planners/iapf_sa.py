@@ -32,10 +32,11 @@ from typing import ClassVar
 import numpy as np
 
 from research.config import GainsConfig, SAConfig, StuckConfig
-from research.world.geometry import norm, swept_clearance
-from research.maths.potential_fields import field_step, iapf_forces
-from research.planners.base import Diagnostics, Observation, SADiagnostics
+from research.maths.potential_fields import iapf_forces
 from research.maths.stuck import StuckDetector, StuckState
+from research.planners.apf import field_step
+from research.planners.base import Diagnostics, Observation, SADiagnostics
+from research.world.geometry import norm, swept_clearance
 
 ESCAPED = "escaped"
 SA_BUDGET = "sa_budget"

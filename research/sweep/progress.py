@@ -23,6 +23,8 @@ and each job's run.log):
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import logging
 import os
@@ -33,30 +35,12 @@ from hydra.core.utils import JobReturn, JobStatus
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
+from research.sweep.grid import sweep_size
+
 log = logging.getLogger(__name__)
 
 PROGRESS_DIR = ".progress"
 TOTAL_FILE = "total.json"
-
-
-def sweep_size(config: DictConfig) -> int | None:
-    """The number of jobs the basic sweeper will launch: the product of the
-    sweep parameters (``hydra.sweeper.params``, then the command line, as the
-    basic sweeper merges them), or the sweeper's ``n_trials`` (Optuna). None
-    when it cannot be told."""
-    sweeper = config.hydra.get("sweeper", {})
-    if sweeper.get("n_trials") is not None:
-        return int(sweeper.n_trials)
-    try:
-        from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
-        from hydra.core.override_parser.overrides_parser import OverridesParser
-
-        params = [f"{k}={v}" for k, v in (sweeper.get("params") or {}).items()]
-        params += list(config.hydra.overrides.task)
-        overrides = OverridesParser.create().parse_overrides(params)
-        return len(BasicSweeper.split_arguments(overrides, None)[0])
-    except Exception:  # an override syntax only the full config loader knows
-        return None
 
 
 def read_progress(sweep_dir: Path) -> tuple[int | None, dict[int, dict]]:
@@ -76,14 +60,37 @@ def read_progress(sweep_dir: Path) -> tuple[int | None, dict[int, dict]]:
 
 
 def progress_line(total: int | None, markers: dict[int, dict]) -> str:
-    failed = sorted(n for n, m in markers.items() if m["status"] != "ok")
-    ok = len(markers) - len(failed)
-    head = f"[progress] {len(markers)}/{total if total is not None else '?'} jobs done ({ok} ok, {len(failed)} failed"
+    return _line(total, len(markers), {n: m for n, m in markers.items() if m["status"] != "ok"})
+
+
+def _line(total: int | None, done: int, failures: dict[int, dict]) -> str:
+    failed = sorted(failures)
+    head = f"[progress] {done}/{total if total is not None else '?'} jobs done ({done - len(failed)} ok, {len(failed)} failed"
     if failed:
-        shown = "; ".join(f"#{n} {markers[n]['overrides']}" for n in failed[:3])
+        shown = "; ".join(f"#{n} {failures[n]['overrides']}" for n in failed[:3])
         more = f"; and {len(failed) - 3} more" if len(failed) > 3 else ""
         head += f": {shown}{more}"
     return head + ")"
+
+
+def running_line(sweep_dir: Path) -> str:
+    """``progress_line`` of a running sweep, reading only the failed jobs'
+    markers (``failed_<num>.json``, written besides their ``job_<num>.json``):
+    every job prints it, and reading every marker each time would cost the
+    sweep a time quadratic in its jobs."""
+    root = Path(sweep_dir) / PROGRESS_DIR
+    names = os.listdir(root)
+    total = json.loads((root / TOTAL_FILE).read_text()).get("total") if TOTAL_FILE in names else None
+    done = sum(1 for n in names if n.startswith("job_") and n.endswith(".json"))
+    failures = {}
+    for name in names:
+        if name.startswith("failed_") and name.endswith(".json"):
+            try:
+                marker = json.loads((root / name).read_text())
+            except (OSError, json.JSONDecodeError):
+                continue
+            failures[int(marker["num"])] = marker
+    return _line(total, done, failures)
 
 
 def _write_atomic(path: Path, data: dict) -> None:
@@ -92,13 +99,25 @@ def _write_atomic(path: Path, data: dict) -> None:
     os.replace(tmp, path)
 
 
+def job_error(job_return: JobReturn) -> str:
+    """A failed job's exception, ``Type: message``: the public
+    ``return_value`` raises it (and writes a line to stderr, which the
+    sweeper writes again when it reads the results)."""
+    try:
+        with contextlib.redirect_stderr(io.StringIO()):
+            job_return.return_value
+    except Exception as error:  # noqa: BLE001  the job's own error, whatever it is
+        return f"{type(error).__name__}: {error}"
+    return "unknown"
+
+
 class SweepProgress(Callback):
     """Counts finished jobs of a multirun on disk and reports after each."""
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         root = Path(str(config.hydra.sweep.dir)) / PROGRESS_DIR
         root.mkdir(parents=True, exist_ok=True)
-        for stale in root.glob("job_*.json"):  # a rerun into the same directory starts afresh
+        for stale in [*root.glob("job_*.json"), *root.glob("failed_*.json")]:  # a rerun starts afresh
             stale.unlink()
         total = sweep_size(config)
         _write_atomic(root / TOTAL_FILE, {"total": total})
@@ -117,11 +136,10 @@ class SweepProgress(Callback):
             "output_dir": os.path.relpath(str(config.hydra.runtime.output_dir), sweep_dir),
         }
         if status != "ok":
-            # the exception itself: the public return_value re-raises it
-            error = job_return._return_value
-            marker["error"] = f"{type(error).__name__}: {error}"
+            marker["error"] = job_error(job_return)
+            _write_atomic(root / f"failed_{num}.json", marker)
         _write_atomic(root / f"job_{num}.json", marker)
-        log.info(progress_line(*read_progress(sweep_dir)))
+        log.info(running_line(sweep_dir))
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         line = progress_line(*read_progress(Path(str(config.hydra.sweep.dir))))

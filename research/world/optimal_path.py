@@ -38,7 +38,7 @@ Complexity for N discs: O(N^2) candidate segments (4 bitangents per pair,
 O(N^3) time in numpy, in chunks of O(N^2) memory. A tangent point is tested
 only against the discs that cut its own circle, O(N^2 k) for k such discs a
 circle. Then A* (Dijkstra with the straight-line heuristic) in O(E log V),
-E = O(N^2). Measured (median of 5, a shared 2-core machine): 0.16 s for
+E = O(N^2). For scale (median of 5 runs): 0.16 s for
 six walls of 284 discs, 0.28 s for 300 random discs, 0.85 s for one straight
 wall of 300 discs (the worst case seen: all its O(N^2) collinear bitangents
 along the wall's sides are free edges, so A* has many to relax).

@@ -69,7 +69,7 @@ def test_bound_is_none_when_the_goal_is_walled_in():
 
 
 def test_a_scene_s_bound_is_computed_once_per_process_and_handed_out_as_copies():
-    from research import metrics
+    from research.episode import metrics
     from research.world.families import generate
     from research.world.optimal_path import shortest_path
 

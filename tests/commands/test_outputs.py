@@ -128,8 +128,8 @@ def test_same_config_and_seed_give_the_same_metrics_and_log_across_processes(tmp
 @pytest.mark.parametrize("launcher", [
     ["hydra/launcher=joblib"],
     ["hydra/launcher=local"],  # research's process pool, forked workers
-    ["hydra/launcher=process_pool", "hydra.launcher.start_method=spawn"],
-], ids=["joblib", "process_pool-fork", "process_pool-spawn"])
+    ["hydra/launcher=local", "hydra/sweeper=grid"],  # and research's sweeper
+], ids=["joblib", "process_pool", "process_pool-grid"])
 def test_parallel_launchers_give_the_same_runs_as_the_basic_launcher(tmp_path, launcher):
     common = ["-m", "scenario=two_static", "planner=iapf_sa", "seed=3,4", "scenario.max_time=40",
               "hydra.sweep.subdir=s${seed}"]
@@ -147,34 +147,6 @@ def test_parallel_launchers_give_the_same_runs_as_the_basic_launcher(tmp_path, l
     # two seeds, two different recordings (unique recording ids)
     ids = {load_run(p).recording_id for p in find_runs(tmp_path / "parallel")}
     assert len(ids) == 2
-
-
-def test_sweep_workers_take_the_merges_of_the_launching_process(tmp_path):
-    """The sweeper's check merges each set of group choices in the launching
-    process (research/sweep/compose.py); the workers, started before it,
-    are sent those merges with the jobs and merge nothing themselves."""
-    merges = tmp_path / "merges.txt"
-    script = (
-        "import os, runpy, sys\n"
-        "from research import sweep_compose\n"
-        "real = sweep_compose._merge\n"
-        "def counted(*a):\n"
-        f"    open({str(merges)!r}, 'a').write(f'{{os.getpid()}}\\n')\n"
-        "    return real(*a)\n"
-        "sweep_compose._merge = counted\n"
-        "sys.argv = ['research.run', *sys.argv[1:]]\n"
-        "print('launcher', os.getpid())\n"
-        "runpy.run_module('research.run', run_name='__main__', alter_sys=True)\n"
-    )
-    r = subprocess.run([sys.executable, "-c", script, "-m", "hydra/launcher=local", "hydra.launcher.n_jobs=2",
-                        "planner=iapf,vo_mv", "seed=0,1,2", "scenario.max_time=2", "log.enabled=false",
-                        f"hydra.sweep.dir={tmp_path / 'sweep'}"], cwd=ROOT, capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr[-3000:]
-    assert "on 2 worker processes" in r.stdout + r.stderr
-    launcher = int(r.stdout.split("launcher ")[1].split()[0])
-    pids = [int(line) for line in merges.read_text().split()]
-    assert pids == [launcher, launcher]  # one merge per planner, both in the launching process
-    assert len(list((tmp_path / "sweep").glob("*/metrics.json"))) == 6
 
 
 def test_load_runs_skips_broken_and_unfinished_runs_with_a_warning_naming_them(tmp_path):

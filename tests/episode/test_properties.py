@@ -39,7 +39,7 @@ import pytest
 from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
 
-from research.maths import vo_numpy as vo
+from tests import oracles as vo
 from research.config import GoalConfig, ObstacleConfig, RobotConfig, ScenarioConfig, SimConfig
 from research.planners import REGISTRY, build_planner
 from research.planners.base import Observation

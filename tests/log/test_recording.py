@@ -434,7 +434,7 @@ def test_an_interrupt_while_the_log_starts_leaves_no_file(tmp_path, monkeypatch)
 
 
 def test_an_atomic_write_that_fails_leaves_no_temporary_file(tmp_path, monkeypatch):
-    from research import metrics
+    from research.episode import metrics
 
     target = tmp_path / "metrics.json"
     monkeypatch.setattr(metrics.os, "replace", lambda *a: (_ for _ in ()).throw(KeyboardInterrupt()))

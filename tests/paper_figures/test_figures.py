@@ -70,7 +70,7 @@ rc = main(["--runs", sys.argv[1], "--out", sys.argv[2]])
 print("MODULES " + json.dumps(sorted(m for m in sys.modules if m.split(".")[0] == "research")))
 sys.exit(rc)
 """
-FORBIDDEN_AT_RUNTIME = ("research.planners", "research.episode.simulate", "research.maths.vo_numpy", "research.run",
+FORBIDDEN_AT_RUNTIME = ("research.planners", "research.episode.simulate", "research.maths", "research.run",
                         "research.world.dynamics", "research.maths.stuck")
 
 

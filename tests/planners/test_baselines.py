@@ -10,7 +10,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from research.maths import vo_numpy as vo
+from tests import oracles as vo
 from research.config import ConfigError, DWAConfig, ORCAConfig
 from research.episode.metrics import episode_metrics
 from research.planners import build_planner
@@ -335,7 +335,7 @@ def test_orca_polygons_near_the_robot_give_the_command_of_every_polygon():
 
 
 def test_orca_rebuilds_only_when_the_robot_leaves_its_polygons_region(monkeypatch):
-    from research.planners import orca
+    from research.planners.baselines import orca
 
     obs = obs_at([0.0, 0.0], [0.3, 0.0], [10.0, 0.0], [[2.0, 0.0], [8.0, 0.0]], [0.3, 0.3], np.zeros((2, 2)))
     planner = build_orca(ORCAConfig(polygon_slack=0.5))

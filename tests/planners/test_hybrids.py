@@ -4,7 +4,7 @@
 import numpy as np
 import pytest
 
-from research.maths import vo_numpy as vo
+from tests import oracles as vo
 from research.episode.metrics import episode_metrics
 from research.planners import build_planner
 from research.world.scenario import build_scenario

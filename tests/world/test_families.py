@@ -13,7 +13,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from research import families as fm
+from research.world import families as fm
 from research.config import ConfigError, GoalConfig, ObstacleConfig, RobotConfig, ScenarioConfig, WallConfig
 from research.world.families import FAMILIES, FamilyConfig, InfeasibleFamily, free_path_exists, generate
 from research.world.scenario import build_scenario

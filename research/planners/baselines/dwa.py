@@ -9,7 +9,8 @@ a circular arc. Adapted to our holonomic, first-order robot:
 - Search space (their V_s and V_d): the dynamic window is the set of
   velocities reachable in one control period, |v - v_now| <= max_accel dt and
   |v| <= max_speed, the RV of the VO planners (the paper's eq. 4). It is
-  sampled on the same polar grid (``vo.reachable_velocity_samples``).
+  sampled on the same polar grid (``vo.reachable_velocity_samples``), and
+  contact times are VO's collision times (``vo.entry_times``).
 - Trajectories: the arcs become straight lines. A candidate v is held over the
   prediction horizon while every obstacle keeps its known constant velocity.
 - Admissible velocities (their V_a): Fox et al. admit v when the robot can
@@ -47,15 +48,16 @@ prefers landing on it to overshooting.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
 
-from research.maths import vo_numpy as vo
 from research.config import ConfigError, DWAConfig
-from research.planners.base import Diagnostics, Observation, VODiagnostics
+from research.maths import velocity_obstacles as vo
+from research.planners.base import Diagnostics, Observation, Picture, VODiagnostics
 
 FALLBACKS = ("max_ttc", "stop")
 
@@ -201,6 +203,16 @@ def dwa_choice(obs: Observation, cfg: DWAConfig) -> DWAChoice:
     return DWAChoice(samples, admissible, score, first, velocity, fallback)
 
 
+def picture(obs: Observation, cfg: DWAConfig, choice: DWAChoice) -> Picture:
+    """The velocity-space picture of the VO planners, drawn when read: the
+    cones (DWA's collision set of a moving disc; of a static one it excludes
+    only the part it cannot brake from in time), and as "rav" the admissible
+    window samples."""
+    apex, left, right = vo.cone_edges(obs.position, obs.radius, obs.obstacle_centers, obs.obstacle_radii,
+                                      obs.obstacle_velocities, cfg.margin)
+    return apex, left, right, choice.samples[choice.admissible]
+
+
 def check_config(cfg: DWAConfig) -> None:
     """Values DWA cannot run with, as ConfigErrors naming the field."""
     for name in ("horizon", "clearance_cap"):
@@ -234,21 +246,9 @@ class DWA:
 
     def step(self, obs: Observation, state: None):
         choice = dwa_choice(obs, self.cfg)
-        # The velocity-space picture of the VO planners: cones truncated at
-        # the horizon (DWA's collision set of a moving disc; of a static one
-        # it excludes only the part it cannot brake from in time), and as
-        # "rav" the admissible window samples.
-        cones = vo.velocity_obstacles(
-            obs.position, obs.radius, obs.obstacle_centers, obs.obstacle_radii, obs.obstacle_velocities,
-            horizon=self.cfg.horizon, margin=self.cfg.margin,
-        )
-        edges = cones.edge_directions()
         to_goal = obs.goal - obs.position
-        diag = VODiagnostics.of(
-            apex=cones.apex,
-            left=edges[:, 0],
-            right=edges[:, 1],
-            rav=choice.samples[choice.admissible],
+        diag = VODiagnostics(
+            functools.partial(picture, obs, self.cfg, choice),
             goal_angle=math.atan2(to_goal[1], to_goal[0]) if np.any(to_goal) else 0.0,
             half_angle=0.0,  # no wedge: the drawn "wedge" is the goal direction
             chosen=choice.velocity,

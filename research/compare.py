@@ -1,0 +1,100 @@
+"""``python -m research.compare BEFORE AFTER [--tolerance 1e-9]``: do two sweeps
+hold the same results, run by run?
+
+Every ``metrics.json`` under BEFORE is paired with the one at the same path
+under AFTER and compared key by key: strings, integers and booleans exactly,
+floats within ``--tolerance`` (absolute or relative, whichever is looser: a
+change of floating-point order moves the last bits). Wall-clock keys
+(``step_compute_us``) are left out, as no two runs share them. Use it to show
+that a refactoring changed no result, or that a sweep reproduces a published
+one.
+
+Exit codes: 0 every run agrees, 1 some differ or are missing on one side,
+2 bad input (a directory that does not exist or holds no metrics.json).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+# Measured on the machine, not computed from config and seed.
+WALL_CLOCK_KEYS = frozenset({"step_compute_us"})
+
+
+def find_metrics(root: Path) -> dict[str, Path]:
+    """metrics.json files under ``root`` by their run directory relative to it."""
+    return {str(p.parent.relative_to(root)): p for p in sorted(root.rglob("metrics.json"))}
+
+
+def differences(a: Any, b: Any, tolerance: float, where: str = "") -> list[str]:
+    """Where two JSON values differ, as 'key: a != b' lines (empty: they agree)."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        out = []
+        for key in sorted(set(a) | set(b)):
+            if key in WALL_CLOCK_KEYS:
+                continue
+            name = f"{where}.{key}" if where else key
+            if key not in a or key not in b:
+                out.append(f"{name}: only in {'after' if key not in a else 'before'}")
+            else:
+                out.extend(differences(a[key], b[key], tolerance, name))
+        return out
+    if isinstance(a, list) and isinstance(b, list):
+        if len(a) != len(b):
+            return [f"{where}: {len(a)} items != {len(b)}"]
+        return [d for i, (x, y) in enumerate(zip(a, b)) for d in differences(x, y, tolerance, f"{where}[{i}]")]
+    floats = (float, int)
+    if isinstance(a, floats) and isinstance(b, floats) and not isinstance(a, bool) and not isinstance(b, bool):
+        if isinstance(a, float) or isinstance(b, float):
+            if math.isclose(a, b, rel_tol=tolerance, abs_tol=tolerance) or (math.isnan(a) and math.isnan(b)):
+                return []
+            return [f"{where}: {a!r} != {b!r}"]
+    return [] if a == b else [f"{where}: {a!r} != {b!r}"]
+
+
+def compare(before: Path, after: Path, tolerance: float) -> tuple[dict[str, list[str]], int]:
+    """Per run directory the differences found (missing runs included), and how many runs both sides hold."""
+    a, b = find_metrics(before), find_metrics(after)
+    report: dict[str, list[str]] = {}
+    for run in sorted(set(a) | set(b)):
+        if run not in b:
+            report[run] = ["missing after"]
+        elif run not in a:
+            report[run] = ["missing before"]
+        else:
+            found = differences(json.loads(a[run].read_text()), json.loads(b[run].read_text()), tolerance)
+            if found:
+                report[run] = found
+    return report, len(set(a) & set(b))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m research.compare", description=__doc__.split("\n\n")[0])
+    parser.add_argument("before", type=Path)
+    parser.add_argument("after", type=Path)
+    parser.add_argument("--tolerance", type=float, default=1e-9, help="for floats, absolute or relative (default 1e-9)")
+    args = parser.parse_args(argv)
+    for d in (args.before, args.after):
+        if not d.is_dir() or not find_metrics(d):
+            print(f"error: {d} is not a directory holding metrics.json files", file=sys.stderr)
+            return 2
+    if not args.tolerance >= 0.0:
+        print(f"error: --tolerance must be >= 0, got {args.tolerance}", file=sys.stderr)
+        return 2
+    report, common = compare(args.before, args.after, args.tolerance)
+    for run, found in report.items():
+        print(f"{run}: " + "; ".join(found))
+    differ = sum(1 for f in report.values() if f not in (["missing after"], ["missing before"]))
+    missing = len(report) - differ
+    print(f"{common} runs in both: {common - differ} agree, {differ} differ; {missing} on one side only "
+          f"(tolerance {args.tolerance:g}; {', '.join(sorted(WALL_CLOCK_KEYS))} left out)")
+    return 0 if not report else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
