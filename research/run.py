@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import logging
 import os
-import re
 import shlex
+import subprocess
 import sys
 from pathlib import Path
 
@@ -62,6 +62,7 @@ def run(cfg: RunConfig, out_dir: Path, config_yaml: str) -> dict:
     step_count(scenario, cfg.sim)
     check_time_step(scenario, cfg.sim)
     warn_about(scenario)
+    compile_kernels(cfg.planner.name, cfg.log.enabled)  # after the checks: bad input answers at once
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(cfg.seed)
@@ -102,125 +103,144 @@ def run(cfg: RunConfig, out_dir: Path, config_yaml: str) -> dict:
     return metrics
 
 
-# The compiled kernels (numba, ``cache=True``) live in research/maths; a fresh
-# checkout compiles them once, for tens of seconds, and says so first.
-MATHS = Path(__file__).resolve().parent / "maths"
-COMPILE_S_PER_KERNEL = 1.5  # [s] what numba takes for one of ours, about, on one core
+# The compiled kernels (numba, ``cache=True``) live in research/maths. Each
+# planner's episode calls a few of them (its parts, named by the modules'
+# ``warm_up``); they are compiled when first called, which on a fresh
+# checkout takes seconds to tens of seconds. ``compile_kernels`` calls them
+# first, says so when that takes longer than a second, and compiles them in
+# two processes at once: (this process first, a child meanwhile, this
+# process once the child is done). The MV decision is split for that:
+# "mv_pieces" here, "mv_fallback" in the child, then "mv" compiles its own
+# body and loads the rest.
+VO, PF = "velocity_obstacles", "potential_fields"
+_MV = (((VO, "mv_pieces"),), ((VO, "mv_fallback"),), ((VO, "mv"),))
+KERNELS: dict[str, tuple[tuple, tuple, tuple]] = {
+    "apf": ((), ((PF, "field"),), ()),
+    "iapf": ((), ((PF, "field"),), ()),
+    "iapf_sa": ((), ((PF, "field"), (PF, "forces")), ()),
+    "iapf_mvvo": (_MV[0], _MV[1] + ((VO, "union"), (PF, "field")), _MV[2]),
+    "vo_mv": (_MV[0], _MV[1] + ((VO, "union"),), _MV[2]),
+    "vo_tg": (((VO, "tg"),), ((VO, "union"),), ()),
+    "dwa": ((), ((VO, "samples"), (VO, "entry_times")), ()),
+}
+# what the log draws, compiled when logging is on
+LOGGED = {"iapf_mvvo": ((VO, "picture"),), "vo_mv": ((VO, "picture"),), "vo_tg": ((VO, "picture"),),
+          "dwa": ((VO, "cone_edges"),)}
+# a sweep's workers do not know their jobs' planners yet: everything
+EVERYTHING = (((VO, "mv_pieces"), (VO, "tg")),
+              ((VO, "mv_fallback"), (VO, "picture"), (VO, "union"), (VO, "ttc"), (VO, "cone_edges"), (VO, "samples"),
+               (VO, "entry_times"), (PF, "field"), (PF, "forces")),
+              ((VO, "mv"),))
+# [s] what one part takes to compile on one core, about: the message's
+# estimate (``python -m research.bench``'s compile section measures the whole)
+COMPILE_S = {"mv_pieces": 20, "mv_fallback": 6, "mv": 4, "tg": 8, "picture": 5}
+COMPILE_S_OTHER = 1  # [s] each part not listed
+ANNOUNCE_AFTER = 1.0  # [s] a warm-up that loads from the cache is done by then
 
 
-def numba_cache_dirs(source: Path) -> list[Path]:
-    """Where numba keeps the cache of the kernels of ``source``: under
-    NUMBA_CACHE_DIR when set, else the ``__pycache__`` next to it (or, when
-    that is not writable, the user's cache directory)."""
-    import hashlib
-
-    tail = f"{source.parent.name}_{hashlib.sha1(str(source.parent).encode()).hexdigest()}"
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        return [Path(os.environ["NUMBA_CACHE_DIR"]) / tail]
-    return [source.parent / "__pycache__", Path.home() / ".cache" / "numba" / tail]
+def kernel_plan(planner: str | None, logging_on: bool = True) -> tuple[tuple, tuple, tuple]:
+    """(here first, in a child meanwhile, here last): the (module, part)
+    pairs to compile for ``planner``'s episodes, all of them for None."""
+    if planner is None:
+        return EVERYTHING
+    first, side, last = KERNELS.get(planner, ((), (), ()))
+    return first, side + (LOGGED.get(planner, ()) if logging_on else ()), last
 
 
-CACHED = re.compile(r"\bcache\s*=\s*True")
-DEF_LINE = re.compile(r"def (\w+)")
+def compile_parts(parts) -> None:
+    """Call each (module, part) of research.maths: numba compiles it, or
+    loads it from its on-disk cache."""
+    import importlib
+
+    for module, part in parts:
+        importlib.import_module(f"research.maths.{module}").warm_up((part,))
 
 
-def cached_kernels(source: Path) -> list[str]:
-    """The index file names numba gives the cached kernels of ``source``:
-    ``<module>.<function>-<first line>.py<version>.nbi`` for every top-level
-    function decorated with a ``cache=True`` call (``@njit(cache=True)``).
-    Read line by line: a parse of the module would cost more than loading
-    its cache."""
-    version = f"py{sys.version_info[0]}{sys.version_info[1]}{getattr(sys, 'abiflags', '')}"
-    names, first, cached = [], None, False
-    for number, line in enumerate(source.read_text().splitlines(), start=1):
-        if line.startswith("@") or (first is not None and line.startswith((" ", "\t", ")"))):
-            first = first or number  # a decorated function's code starts at its first decorator
-            cached = cached or bool(CACHED.search(line))  # on the decorator's line or one it continues on
-        elif (match := DEF_LINE.match(line)) and first is not None:
-            if cached:
-                names.append(f"{source.stem}.{match[1]}-{first}.{version}.nbi")
-            first, cached = None, False
-        else:
-            first, cached = None, False  # not a function after all
-    return names
+def _estimate_s(plan) -> int:
+    first, side, last = plan
+    cost = [sum(COMPILE_S.get(part, COMPILE_S_OTHER) for _, part in parts) for parts in plan]
+    return round(max(cost[0], cost[1]) + cost[2])
 
 
-def uncompiled_kernels() -> dict[str, int]:
-    """Module name -> how many of its cached kernels numba will compile, for
-    the modules of research/maths whose kernels are mostly without a fresh
-    index (none, or one older than the source, which numba discards): a
-    fresh checkout, an edited module, a warm-up interrupted early. A few
-    kernels without one in a module otherwise cached are ones the module's
-    warm-up does not call (a test's reference, say): compiled, if ever, when
-    first used."""
-    todo = {}
-    for source in sorted(MATHS.glob("*.py")):
-        names = cached_kernels(source)
-        stamp = source.stat().st_mtime
-        dirs = numba_cache_dirs(source)
-        missing = [n for n in names if not any((d / n).is_file() and (d / n).stat().st_mtime >= stamp for d in dirs)]
-        if missing and 2 * len(missing) > len(names):
-            todo[f"research.maths.{source.stem}"] = len(missing)
-    return todo
+def _compile_child(parts) -> subprocess.Popen:
+    """A child Python process that compiles ``parts`` into numba's on-disk
+    cache (the same cache: it inherits the environment)."""
+    root = str(Path(__file__).resolve().parent.parent)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")])))
+    code = f"from research.run import compile_parts; compile_parts({list(parts)!r})"
+    # run from the package's root: ``-c`` puts the working directory first on sys.path
+    return subprocess.Popen([sys.executable, "-c", code], cwd=root, env=env, stdin=subprocess.DEVNULL)
 
 
-# kernels found compiled in this process: a sweep's later jobs skip the check
+# plans found compiled in this process: a sweep's later jobs skip them
 # (a plain dict, not functools.cache: joblib and Ray pickle ``main`` by value
 # with what it refers to, and a cache wrapper would be looked up by name)
-_COMPILED: dict[str, bool] = {}
+_COMPILED: dict[tuple, bool] = {}
 
 
-def compile_kernels() -> None:
-    """Compile the kernels numba has not cached yet, saying so first (a
-    fresh checkout takes tens of seconds); nothing when all are cached.
-    Processes that start together (a sweep's workers) take turns through a
-    lock: the first compiles, the others then load its cache."""
+def compile_kernels(planner: str | None = None, logging_on: bool = True) -> None:
+    """Call the kernels ``planner``'s episodes need (all for None) before
+    the episode: loaded from numba's cache in well under a second, or, on a
+    fresh checkout or after an edit, compiled. When that has not finished
+    within ANNOUNCE_AFTER it prints one line saying so, and a child process
+    compiles the plan's second part meanwhile. Processes that start together
+    (a sweep's workers) take turns through a lock: the first compiles, the
+    others then load its cache."""
     import fcntl
     import hashlib
-    import importlib
     import tempfile
+    import threading
 
-    if _COMPILED or not uncompiled_kernels():
-        _COMPILED["all"] = True
+    plan = kernel_plan(planner, logging_on)
+    if _COMPILED.get(plan) or not any(plan):
         return
-    lock = Path(tempfile.gettempdir()) / f"research-numba-{hashlib.sha1(str(MATHS).encode()).hexdigest()[:12]}.lock"
+    first, side, last = plan
+    maths = Path(__file__).resolve().parent / "maths"
+    lock = Path(tempfile.gettempdir()) / f"research-numba-{hashlib.sha1(str(maths).encode()).hexdigest()[:12]}.lock"
+    child: list[subprocess.Popen] = []
+    in_first = threading.Event()
+
+    def announce() -> None:
+        print(f"compiling the numba kernels of {planner or 'every planner'} once (about {_estimate_s(plan)} s; "
+              f"later runs load them from the cache)", file=sys.stderr, flush=True)
+        if in_first.is_set() and side:
+            child.append(_compile_child(side))
+
     with open(lock, "w") as f:
         fcntl.flock(f, fcntl.LOCK_EX)
-        todo = uncompiled_kernels()  # another process may have compiled them meanwhile
-        if not todo:
-            return
-        n = sum(todo.values())
-        print(f"compiling {n} numba kernel(s) of {', '.join(todo)} once (about {round(n * COMPILE_S_PER_KERNEL)} s; "
-              f"later runs load them from the cache)", file=sys.stderr, flush=True)
-        for name in todo:
-            module = importlib.import_module(name)
-            if hasattr(module, "warm_up"):
-                module.warm_up()
-    _COMPILED["all"] = True
+        timer = threading.Timer(ANNOUNCE_AFTER, announce)
+        timer.daemon = True
+        in_first.set()
+        timer.start()
+        try:
+            compile_parts(first)
+            in_first.clear()
+            if child:
+                child[0].wait()  # its parts are in the cache now (or, if it failed, compiled below)
+            compile_parts(last + side)
+        finally:
+            timer.cancel()
+            for proc in child:
+                if proc.poll() is None:
+                    proc.kill()
+                    proc.wait()
+    _COMPILED[plan] = True
 
 
 def warm_up() -> None:
     """Load what a job would otherwise load in its first episode: rerun
-    (``research.log.writer``) and the numba-compiled planner code from its
+    (``research.log.writer``) and every numba-compiled kernel from its
     on-disk cache (compiled first on a fresh checkout: ``compile_kernels``).
     ``hydra/launcher=local`` names it as the launcher's ``warm_up``: each
     worker runs it as it starts, while the launching process still checks
     the sweep's configs."""
-    import importlib
-
-    compile_kernels()  # first: importing the kernels' modules compiles some of them (typed signatures)
+    compile_kernels()
     import research.episode.metrics  # noqa: F401  (what ``run`` imports)
     import research.episode.simulate  # noqa: F401
     import research.log.writer  # noqa: F401  (imports rerun)
     import research.planners  # noqa: F401
     import research.world.families  # noqa: F401
     import research.world.scenario  # noqa: F401
-
-    for source in sorted(MATHS.glob("*.py")):
-        if cached_kernels(source):
-            module = importlib.import_module(f"research.maths.{source.stem}")
-            if hasattr(module, "warm_up"):
-                module.warm_up()
 
 
 def summary_line(m: dict) -> str:
@@ -242,7 +262,6 @@ def main(cfg: DictConfig) -> None:
     logged.output_dir = None
     try:
         typed = to_run_config(cfg)
-        compile_kernels()
         metrics = run(typed, out_dir, OmegaConf.to_yaml(logged, resolve=True))
     except ConfigError as err:
         if os.environ.get("HYDRA_FULL_ERROR") == "1" or HydraConfig.get().mode == RunMode.MULTIRUN:

@@ -25,49 +25,71 @@ machine, and prints as markdown (and writes as JSON, atomically):
 3. ``logging``: the paper's 5.1 episode (two_static) with iapf, iapf_sa and
    iapf_mvvo, fully logged vs not logged (median over repeats, the two interleaved, after one
    warm-up of each): ratio (<= 3) and the logging cost per step [us].
-4. ``sweep``: episodes per second of one Hydra multirun through
-   ``hydra/launcher=local`` (research's process pool) with 1 and 2 workers,
-   each in a fresh process, ``--sweep-repeats`` times interleaved; speed-up
-   (>= 1.6) of the fastest run of each, and of the medians. Then the same
-   sweep once each through Hydra's joblib launcher, for comparison. When the
-   target is missed, ``sweep.overhead`` breaks one job down (process
-   start-up, the episode itself, its log).
-5. ``long_episode``: peak RSS [KiB] and .rrd size of one fully logged
+4. ``sweep``: the 200-job sweep ``python -m research.run -m
+   experiment=benchmark seed='range(0,5)'`` (8 planners x 5 families x 5
+   seeds = 200 jobs; ``--quick``: iapf and iapf_mvvo, one seed, 10 jobs)
+   into a temporary sweep dir, with ``hydra.launcher.n_jobs=1`` and ``=2``,
+   each in a fresh process, ``--sweep-repeats`` times interleaved (default
+   ``SWEEP_REPEATS``); speed-up (>= 1.6) of the fastest run of each, and of
+   the medians. With ``--joblib``, the same sweep once each through Hydra's
+   joblib launcher, for comparison. When the target is missed (full run),
+   ``sweep.overhead`` breaks one job down (process start-up, the episode
+   itself, its log).
+5. ``benchmark``: ``python -m research.run -m experiment=benchmark`` as its
+   file has it (800 jobs, every core) into a temporary sweep dir, once: the
+   time to its first job (the earliest mtime of a job's
+   ``.hydra/config.yaml`` minus the command's start, <= 10 s) and its wall
+   time (<= 180 s). Not run with ``--quick`` (null).
+6. ``first_run``: the README's main command ``python -m research.run``
+   (iapf_mvvo on two_static, logged) in a fresh copy of the tree (a git
+   worktree of HEAD, removed after; outside a git checkout a copy of
+   ``FRESH_COPY`` without ``__pycache__``), run from the copy (so that it
+   imports the copy's package) with NUMBA_CACHE_DIR an empty temporary
+   dir: the first run (compiling, <= 30 s), then a second (loading that
+   cache, <= 3 s), and whether the first said "compiling" on stderr. The
+   planner steps above are timed in this process after their own warm-up,
+   so they never include a compile.
+7. ``long_episode``: peak RSS [KiB] and .rrd size of one fully logged
    ``--long-steps`` episode among 1000 static discs, in a subprocess (< 1 GiB).
-6. ``compile``: the one-off cost of the numba-compiled code (the MV
-   decision and the log's velocity picture, research.maths.velocity_obstacles; the IAPF
-   field, research.maths.potential_fields): import plus one call of every entry point
-   (each module's ``warm_up``) in a fresh process with an empty numba cache
-   (compiling), and again with that cache (loading).
-   Planner steps above are timed after it, so they never include it.
-7. ``machine``: CPU, cores, RAM, Python, numpy, numba, rerun, pyrvo, git commit.
+8. ``machine``: CPU, cores, RAM, Python, numpy, numba, rerun, pyrvo, git commit.
+
+Every target (name, case, value, limit, comparison, met) is a row of the
+report's targets table; a yes/no target has a bool value and limit.
 
 JSON keys: ``machine``, ``options``, ``step_cost`` (rows: planner, mode, n,
 moving, median_us, q10_us, q90_us, repeats, reset_s, block_medians_us), ``skipped`` (planner,
 reason), ``skipped_cells`` (planner, mode, n, moving, reason: a reset too slow),
 ``orca_reference`` (rows: n, moving, agents, median_us, q10_us, q90_us,
 repeats, block_medians_us), ``growth`` (rows: planner, mode, moving, ratio, q10, q90, rounds,
-calls_small, calls_large, table_ratio; [] without N = 10000), ``targets`` (rows: name, kind, value, limit, comparison, met),
-``logging`` (rows: planner, steps, unlogged_ms, logged_ms, ratio,
+calls_small, calls_large, table_ratio; [] without N = 10000), ``targets`` (rows: name, kind (the
+case), value, limit, comparison, met), ``logging`` (rows: planner, steps, unlogged_ms, logged_ms, ratio,
 log_us_per_step), ``sweep`` (jobs, command, repeats, runs: [workers, repeat, seconds,
-cpu_s, cores_used, load_before, mean_job_s, jobs_in_flight, span_s, episodes_per_s], best_s: {"1", "2"},
-speedup, speedup_median, speedup_of_the_jobs (the shortest spans' ratio), joblib: null (quick) or {command, runs, speedup}, overhead: null or the
-breakdown of ``sweep_overhead``), ``long_episode`` (steps, requested_steps,
+cpu_s, cores_used, load_before, first_job_s, jobs, jobs_failed, mean_job_s, jobs_in_flight, span_s,
+episodes_per_s], best_s: {"1", "2"}, speedup, speedup_median, speedup_of_the_jobs (the shortest spans'
+ratio), joblib: null or {command, runs, speedup}, overhead: null or the breakdown of
+``sweep_overhead``), ``benchmark`` (null with --quick, else command and a run's keys: seconds, cpu_s,
+cores_used, load_before, first_job_s, jobs, jobs_failed, mean_job_s, jobs_in_flight, span_s),
+``first_run`` (command, copy, commit, cold_s, warm_s, says_compiling, says_compiling_at_s,
+compiled_the_copy, cache_bytes), ``long_episode`` (steps, requested_steps,
 obstacles, planner, outcome, seconds, peak_rss_kib, peak_rss_children_kib,
-rrd_bytes), ``compile`` (null without numba, else cold_s, warm_s, cache_bytes), with ``--profile`` also ``profile``
+rrd_bytes), with ``--profile`` also ``profile``
 (the slowest step's top functions by own time). Times in us, ms or s as named.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import functools
+import hashlib
 import json
 import math
 import os
 import platform
 import re
 import resource
+import shlex
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -79,6 +101,7 @@ from pathlib import Path
 
 import numpy as np
 from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
 
 from research.config import ConfigError, GoalConfig, ObstacleConfig, RobotConfig, ScenarioConfig, SimConfig
 from research.config import register_configs, to_run_config
@@ -88,8 +111,9 @@ from research.world.scenario import build_scenario
 from research.episode.simulate import simulate
 from research.bench import scenes
 from research.bench.scenes import DT, RADIUS_RANGE
+from research.sweep.progress import read_progress
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]  # the tree: research/, conf/, pyproject.toml
 CONF = ROOT / "conf"
 DEFAULT_OUT = Path("runs/bench/bench.json")
 
@@ -98,16 +122,16 @@ QUICK_SIZES = (2, 10, 100, 1000)
 KINDS = ("static", "moving")
 # Every cell of sections 1 and 2 is timed in this many blocks, one block of
 # each cell per pass over all of them; a cell's median is the lowest of its
-# blocks' medians. A burst of other work on the shared machine (a few
-# seconds, seen slowing every moving cell of one planner by half in run 14)
-# then lands on one block of the cells it meets, not on all their calls, and
-# a ratio of two cells is not decided by which of them it met.
+# blocks' medians. A burst of other work on a shared machine (a few
+# seconds, enough to slow every moving cell of one planner by half) then
+# lands on one block of the cells it meets, not on all their calls, and a
+# ratio of two cells is not decided by which of them it met.
 BLOCKS = 3
 # cost(10000) / cost(1000) is timed apart, in pairs: rounds of a few calls at
-# N = 1000 and a few at N = 10000, back to back (``growth_ratios``). The
-# machine's speed moves in phases of a second or more (on the AMD EPYC VM of
-# 2026-12-19 the same IAPF field over 1000 discs took 11, 13, 18, 22 or 28 us
-# a call, each level for 0.5-10 s): a block of 0.03 s at N = 1000 can fall
+# N = 1000 and a few at N = 10000, back to back (``growth_ratios``). A
+# virtual machine's speed can move in phases of a second or more (the same
+# IAPF field over 1000 discs taking anything from 1x to 2.5x its fastest
+# time, each level for 0.5-10 s): a block of 0.03 s at N = 1000 can fall
 # in a fast phase that a block of 0.2 s at N = 10000 does not, and the ratio
 # of the block medians then measures the phases. A round lasts a few ms, so
 # both of its sides run in the same phase; the ratio is the median over rounds.
@@ -137,12 +161,30 @@ LONG_OBSTACLES = 1000
 LONG_CORRIDOR = 2.0  # [m] half-width of the free lane along y = 0
 LONG_BAND = 10.0  # [m] discs lie within this distance of y = 0
 
-TARGETS = {  # name: (limit, comparison)
+# The throughput sweep: the issue's 200 jobs, experiment=benchmark over 5
+# seeds (8 planners x 5 families x 5 seeds); quick: 10 jobs.
+SWEEP_SEEDS = 5
+QUICK_SWEEP_SEEDS = 1
+QUICK_SWEEP_PLANNERS = ("iapf", "iapf_mvvo")
+# Runs per worker count, interleaved. Two, not three: a 200-job run with one
+# worker takes 1.5-2 minutes, and a third pair would add some 3 minutes to
+# the bench for a minimum over three instead of two.
+SWEEP_REPEATS = 2
+
+# What a fresh copy of a tree that is not a git checkout holds (section 6).
+FRESH_COPY = ("research", "conf", "hydra_plugins", "paper_figures", "pyproject.toml")
+
+TARGETS = {  # name: (limit, comparison); the redesign issue's, and the memory bound of the long episode
     "iapf / ORCA": (1.0, "<="),
     "MVVO / ORCA": (2.0, "<="),
     "cost(10000) / cost(1000)": (10.0, "<"),
     "logged / unlogged episode": (3.0, "<="),
     "sweep speed-up, 2 vs 1 workers": (1.6, ">="),
+    "benchmark: time to the first job [s]": (10.0, "<="),
+    "benchmark: wall time [s]": (180.0, "<="),
+    "first run of a fresh clone [s]": (30.0, "<="),
+    "second run [s]": (3.0, "<="),
+    "first run says it compiles": (True, "=="),
     "peak RSS of the long episode [MiB]": (1024.0, "<"),
 }
 
@@ -363,12 +405,12 @@ def _time_do_step(sim, start: list, repeats: int) -> np.ndarray:
     """``repeats`` do_steps from the state ``start`` (every agent put back
     at its position and velocity there first, untimed). do_step moves the
     agents and ORCA pushes the scene's close pairs apart, so the cost falls
-    as the simulation goes on (at N = 100 moving: 32 us a step from the
-    scene, 13 us some thousand steps later). ``start`` is the state after a
-    third of the cell's R calls (``orca_cells``): every block times steps
-    R/3 to 2R/3, around the median step of the one continuous timing of R
-    calls the bench made until run 17, and all blocks time the same steps
-    (a block started where the last one stopped would time cheaper ones)."""
+    as the simulation goes on (at N = 100 moving, a step from the scene
+    costs more than twice one some thousand steps later). ``start`` is the
+    state after a third of the cell's R calls (``orca_cells``): every block
+    times steps R/3 to 2R/3, around the median step of one continuous
+    timing of R calls, and all blocks time the same steps (a block started
+    where the last one stopped would time cheaper ones)."""
     for j, (position, velocity) in enumerate(start):
         sim.set_agent_position(j, position)
         sim.set_agent_velocity(j, velocity)
@@ -380,10 +422,13 @@ def _time_do_step(sim, start: list, repeats: int) -> np.ndarray:
     return us
 
 
-def target(name: str, kind: str, value: float) -> dict:
+def target(name: str, kind: str, value: float | bool) -> dict:
+    """A row of the targets table: ``value`` against ``TARGETS[name]``; a
+    yes/no target (``==``) keeps its value a bool. NaN (not measured) misses."""
     limit, cmp = TARGETS[name]
-    met = {"<=": value <= limit, "<": value < limit, ">=": value >= limit}[cmp]
-    return {"name": name, "kind": kind, "value": float(value), "limit": limit, "comparison": cmp, "met": bool(met)}
+    met = {"<=": value <= limit, "<": value < limit, ">=": value >= limit, "==": value == limit}[cmp]
+    value = bool(value) if isinstance(limit, bool) else float(value)
+    return {"name": name, "kind": kind, "value": value, "limit": limit, "comparison": cmp, "met": bool(met)}
 
 
 def step_targets(rows: list, orca: list, growth: list) -> list:
@@ -459,36 +504,46 @@ def logging_cost(repeats: int, tmp: Path) -> list:
 
 
 # --------------------------------------------------------------------------
-# sweep throughput (section 4)
+# the sweeps: throughput (section 4) and the 800-job benchmark (section 5)
 # --------------------------------------------------------------------------
 
 
-def sweep_command(workers: int, seeds: int, sweep_dir: Path, extra: tuple[str, ...] = (),
-                  launcher: str = "local") -> list[str]:
-    return [sys.executable, "-m", "research.run", "-m", f"hydra/launcher={launcher}", "hydra/sweeper=grid",
-            f"hydra.launcher.n_jobs={workers}", "planner=iapf,iapf_mvvo", f"seed=range(0,{seeds})",
-            "family=random_clutter", f"hydra.sweep.dir={sweep_dir}", *extra]
+def benchmark_grid() -> dict[str, list[str]]:
+    """The planners and families experiment=benchmark sweeps, from its file
+    (conf/experiment/benchmark.yaml), so that the bench follows the experiment."""
+    params = OmegaConf.load(CONF / "experiment" / "benchmark.yaml").hydra.sweeper.params
+    return {key: str(params[key]).split(",") for key in ("planner", "family")}
 
 
-def run_sweep(workers: int, seeds: int, sweep_dir: Path, extra: tuple[str, ...] = (), launcher: str = "local") -> dict:
-    """Run the sweep in a fresh process: its wall time [s], the CPU time
-    [s] of the process and its workers (wait4), and the load average before
-    it (other work on the machine takes cores from the workers)."""
-    load = os.getloadavg()[0]
-    err = sweep_dir.with_name(sweep_dir.name + ".stderr")
-    sweep_dir.parent.mkdir(parents=True, exist_ok=True)
-    with open(err, "w") as f:
-        t0 = time.perf_counter()
-        proc = subprocess.Popen(sweep_command(workers, seeds, sweep_dir, extra, launcher), cwd=ROOT, stdout=subprocess.DEVNULL,
-                                stderr=f, env={**os.environ, "HYDRA_FULL_ERROR": "1"})
-        _, status, usage = os.wait4(proc.pid, 0)
-        seconds = time.perf_counter() - t0
-        proc.returncode = os.waitstatus_to_exitcode(status)
-    if proc.returncode != 0:
-        raise RuntimeError(f"sweep with {workers} worker(s) failed:\n{err.read_text()[-2000:]}")
-    cpu = usage.ru_utime + usage.ru_stime
-    return {"workers": workers, "seconds": seconds, "cpu_s": cpu, "cores_used": cpu / seconds, "load_before": load,
-            **job_times(sweep_dir)}
+def sweep_overrides(seeds: int, planners: tuple[str, ...] = ()) -> tuple[str, ...]:
+    """The throughput sweep: experiment=benchmark over ``seeds`` seeds, and
+    over ``planners`` only when given (else the experiment's eight)."""
+    return (f"seed=range(0,{seeds})", *((f"planner={','.join(planners)}",) if planners else ()))
+
+
+def sweep_command(sweep_dir: Path, overrides: tuple[str, ...] = ()) -> list[str]:
+    return [sys.executable, "-m", "research.run", "-m", "experiment=benchmark", *overrides,
+            f"hydra.sweep.dir={sweep_dir}"]
+
+
+def shown_command(overrides: tuple[str, ...]) -> str:
+    """The command as one types it (``python -m research.run ...``), the sweep dir left out."""
+    return shlex.join(["python", *sweep_command(Path("DIR"), overrides)[1:-1]])
+
+
+def job_configs(sweep_dir: Path) -> list[Path]:
+    """Every job's ``.hydra/config.yaml`` under a sweep dir (experiment=benchmark
+    nests the job dirs as family/planner/seed_N). Not the job's own
+    config.yaml beside it: research.run writes that one as the job ends."""
+    return sorted(sweep_dir.glob("**/.hydra/config.yaml"))
+
+
+def first_job_s(sweep_dir: Path, started: float) -> float:
+    """[s] from ``started`` (time.time() as the command started) to the first
+    job's start: the earliest mtime of a job's .hydra/config.yaml, which
+    Hydra writes as the job starts; NaN without a job."""
+    starts = [p.stat().st_mtime for p in job_configs(sweep_dir)]
+    return min(starts) - started if starts else math.nan
 
 
 def job_times(sweep_dir: Path) -> dict:
@@ -497,13 +552,37 @@ def job_times(sweep_dir: Path) -> dict:
     writes metrics.json as it ends), the span from the first start to the
     last end [s] and the jobs in flight on average over it (2 = two at once
     throughout)."""
-    spans = [((d / ".hydra" / "config.yaml").stat().st_mtime, (d / "metrics.json").stat().st_mtime)
-             for d in sweep_dir.iterdir() if (d / "metrics.json").is_file() and (d / ".hydra" / "config.yaml").is_file()]
+    spans = [(p.stat().st_mtime, (p.parent.parent / "metrics.json").stat().st_mtime)
+             for p in job_configs(sweep_dir) if (p.parent.parent / "metrics.json").is_file()]
     if not spans:
         return {"mean_job_s": math.nan, "jobs_in_flight": math.nan, "span_s": math.nan}
     busy = sum(end - start for start, end in spans)
     span = max(end for _, end in spans) - min(start for start, _ in spans)
     return {"mean_job_s": busy / len(spans), "jobs_in_flight": busy / span if span > 0 else 1.0, "span_s": span}
+
+
+def run_sweep(overrides: tuple[str, ...], sweep_dir: Path) -> dict:
+    """Run the sweep in a fresh process: its wall time [s], the CPU time
+    [s] of the process and its workers (wait4), the load average before it
+    (other work on the machine takes cores from the workers), the time to
+    its first job [s], its jobs and failed jobs (the progress callback's
+    count) and ``job_times``."""
+    load = os.getloadavg()[0]
+    err = sweep_dir.with_name(sweep_dir.name + ".stderr")
+    sweep_dir.parent.mkdir(parents=True, exist_ok=True)
+    with open(err, "w") as f:
+        started, t0 = time.time(), time.perf_counter()
+        proc = subprocess.Popen(sweep_command(sweep_dir, overrides), cwd=ROOT, stdout=subprocess.DEVNULL,
+                                stderr=f, env={**os.environ, "HYDRA_FULL_ERROR": "1"})
+        _, status, usage = os.wait4(proc.pid, 0)
+        seconds = time.perf_counter() - t0
+    if os.waitstatus_to_exitcode(status) != 0:
+        raise RuntimeError(f"the sweep {shown_command(overrides)} failed:\n{err.read_text()[-2000:]}")
+    total, markers = read_progress(sweep_dir)
+    cpu = usage.ru_utime + usage.ru_stime
+    return {"seconds": seconds, "cpu_s": cpu, "cores_used": cpu / seconds, "load_before": load,
+            "first_job_s": first_job_s(sweep_dir, started), "jobs": total if total is not None else len(markers),
+            "jobs_failed": sum(m["status"] != "ok" for m in markers.values()), **job_times(sweep_dir)}
 
 
 def process_seconds(code: str, repeats: int = 3) -> float:
@@ -516,14 +595,15 @@ def process_seconds(code: str, repeats: int = 3) -> float:
     return float(np.median(times))
 
 
-def in_process_jobs(seeds: int, tmp: Path) -> dict:
-    """Per job of the sweep's jobs run in this process, mean wall and CPU
-    time [s] of composing the job's config as a sweep's worker does (Hydra's
-    ``load_configuration``, which its ``load_sweep_config`` calls) and of
-    research.run.run (scenario drawn, episode, log, metrics), with the log
-    and without it. Measured as in a warmed-up sweep worker: after one
-    untimed job per planner (the first loading) and with what this process
-    holds frozen out of the collector's scans."""
+def in_process_jobs(planners: list[str], families: list[str], tmp: Path) -> dict:
+    """Per job, seed 0 of every planner and family of the sweep run in this
+    process: mean wall and CPU time [s] of composing the job's config as a
+    sweep's worker does (Hydra's ``load_configuration``, which its
+    ``load_sweep_config`` calls) and of research.run.run (scenario drawn,
+    episode, log, metrics), with the log and without it. Measured as in a
+    warmed-up sweep worker: after one untimed job per planner (the first
+    loading) and with what this process holds frozen out of the collector's
+    scans."""
     import gc
 
     from hydra.core.global_hydra import GlobalHydra
@@ -532,29 +612,30 @@ def in_process_jobs(seeds: int, tmp: Path) -> dict:
     times: dict[str, list] = {}
     gc.freeze()
     try:
-        _in_process_jobs(seeds, tmp, loader, times)
+        _in_process_jobs(planners, families, tmp, loader, times)
     finally:
         gc.unfreeze()
     return {k: float(np.mean(v)) for k, v in times.items()}
 
 
-def _in_process_jobs(seeds: int, tmp: Path, loader, times: dict) -> None:
+def _in_process_jobs(planners: list[str], families: list[str], tmp: Path, loader, times: dict) -> None:
     from hydra.types import RunMode
     from omegaconf import open_dict, read_write
 
     from research.run import run
 
-    for planner in ("iapf", "iapf_mvvo"):
-        for timed, seed in ((False, 0), *((True, s) for s in range(seeds))):  # first: the untimed job
+    for planner in planners:
+        for timed, family in ((False, families[0]), *((True, f) for f in families)):  # first: the untimed job
             for logged in (True, False):
                 w0, c0 = time.perf_counter(), time.process_time()
                 cfg = loader.load_configuration(config_name="config", run_mode=RunMode.RUN, overrides=[
-                    "family=random_clutter", f"planner={planner}", f"seed={seed}", f"log.enabled={str(logged).lower()}"])
+                    "experiment=benchmark", f"family={family}", f"planner={planner}", "seed=0",
+                    f"log.enabled={str(logged).lower()}"])
                 with read_write(cfg), open_dict(cfg):
                     del cfg["hydra"]  # what a job's task function gets (hydra.core.utils.run_job)
                 cfg = to_run_config(cfg)
                 w1, c1 = time.perf_counter(), time.process_time()
-                run(cfg, tmp / f"{planner}_{seed}_{logged}_{timed}", f"bench sweep {planner} {seed}")
+                run(cfg, tmp / f"{planner}_{family}_{logged}_{timed}", f"bench sweep {planner} {family}")
                 w2, c2 = time.perf_counter(), time.process_time()
                 if not timed:
                     continue
@@ -564,54 +645,61 @@ def _in_process_jobs(seeds: int, tmp: Path, loader, times: dict) -> None:
                     times.setdefault(key, []).append(value)
 
 
-def sweep_throughput(seeds: int, tmp: Path, diagnose: bool, repeats: int = 3, compare: bool = True,
-                     log=print) -> dict:
-    """The sweep with 1 and with 2 workers, ``repeats`` times each, the two
-    interleaved (a burst of other work on the machine then slows one run of
-    each, not all runs of one). The speed-up is the ratio of the fastest
-    runs, as timeit takes the fastest of its repeats: other work can only
-    add time. ``speedup_median`` is the ratio of the medians. With
-    ``compare``, the same sweep once each through Hydra's joblib launcher."""
-    jobs = 2 * seeds
+def sweep_throughput(seeds: int, planners: tuple[str, ...], tmp: Path, diagnose: bool, repeats: int,
+                     joblib: bool = False, log=print) -> dict:
+    """The sweep of ``sweep_overrides(seeds, planners)`` with 1 and with 2
+    workers, ``repeats`` times each, the two interleaved (a burst of other
+    work on the machine then slows one run of each, not all runs of one).
+    The speed-up is the ratio of the fastest runs, as timeit takes the
+    fastest of its repeats: other work can only add time.
+    ``speedup_median`` is the ratio of the medians. With ``joblib``, the
+    same sweep once each through Hydra's joblib launcher."""
+    overrides = sweep_overrides(seeds, planners)
 
-    def one(workers: int, repeat: int, launcher: str = "local") -> dict:
-        r = run_sweep(workers, seeds, tmp / f"sweep_{launcher}_{workers}_{repeat}", launcher=launcher)
-        log(f"  sweep through {launcher}, {workers} worker(s): {r['seconds']:.1f} s, {r['cores_used']:.2f} cores "
+    def one(workers: int, repeat: int, launcher: tuple[str, ...] = ()) -> dict:
+        name = "joblib" if launcher else "local"
+        r = run_sweep((*launcher, *overrides, f"hydra.launcher.n_jobs={workers}"),
+                      tmp / f"sweep_{name}_{workers}_{repeat}")
+        log(f"  sweep through {name}, {workers} worker(s): {r['seconds']:.1f} s, {r['cores_used']:.2f} cores "
             f"busy, {r['jobs_in_flight']:.2f} jobs in flight")
-        return {**r, "repeat": repeat, "episodes_per_s": jobs / r["seconds"]}
+        return {"workers": workers, "repeat": repeat, **r, "episodes_per_s": r["jobs"] / r["seconds"]}
 
     runs = [one(workers, repeat) for repeat in range(repeats) for workers in (1, 2)]
     best = {w: min((r for r in runs if r["workers"] == w), key=lambda r: r["seconds"]) for w in (1, 2)}
     median = {w: float(np.median([r["seconds"] for r in runs if r["workers"] == w])) for w in (1, 2)}
-    result = {"jobs": jobs, "command": " ".join(sweep_command(2, seeds, Path("DIR"))[1:]), "repeats": repeats,
-              "runs": runs, "best_s": {str(w): best[w]["seconds"] for w in (1, 2)},
+    result = {"jobs": runs[0]["jobs"], "command": shown_command((*overrides, "hydra.launcher.n_jobs=N")),
+              "repeats": repeats, "runs": runs, "best_s": {str(w): best[w]["seconds"] for w in (1, 2)},
               "speedup": best[1]["seconds"] / best[2]["seconds"], "speedup_median": median[1] / median[2],
               # the jobs' span: from the first job's start to the last one's end (no start-up, no
               # warm-up: one worker or two warm up before their first job; no exit)
               "speedup_of_the_jobs": min(r["span_s"] for r in runs if r["workers"] == 1)
               / min(r["span_s"] for r in runs if r["workers"] == 2),
               "joblib": None, "overhead": None}
-    if compare:
-        other = [one(workers, 0, "joblib") for workers in (1, 2)]
-        result["joblib"] = {"command": " ".join(sweep_command(2, seeds, Path("DIR"), launcher="joblib")[1:]),
+    if joblib:
+        launcher = ("hydra/launcher=joblib",)
+        other = [one(workers, 0, launcher) for workers in (1, 2)]
+        result["joblib"] = {"command": shown_command((*launcher, *overrides, "hydra.launcher.n_jobs=N")),
                             "runs": other, "speedup": other[0]["seconds"] / other[1]["seconds"]}
     if diagnose and not target("sweep speed-up, 2 vs 1 workers", "", result["speedup"])["met"]:
         log("  the speed-up is missed: measuring the per-job overhead")
-        result["overhead"] = sweep_overhead(seeds, [best[1], best[2]], tmp)
+        grid = benchmark_grid()
+        result["overhead"] = sweep_overhead([best[1], best[2]], list(planners) or grid["planner"], grid["family"],
+                                            tmp)
     return result
 
 
-def sweep_overhead(seeds: int, runs: list, tmp: Path) -> dict:
+def sweep_overhead(runs: list, planners: list[str], families: list[str], tmp: Path) -> dict:
     """Where the sweep's time goes, in CPU time as well as wall time (the
     CPU time does not grow when other work takes the cores). A sweep of one
     job per worker count is the fixed start-up (Python, Hydra, imports, the
     worker's warm-up: a sweep of one job starts one worker, whatever n_jobs).
-    The rest of a sweep, divided by its other jobs, is the cost
-    of one job, set against the same job in this process. ``ideal_speedup``:
-    what these CPU costs allow on two free cores."""
-    jobs = 2 * seeds
-    one = {w: run_sweep(w, 1, tmp / f"sweep_small_{w}", ("planner=iapf",)) for w in (1, 2)}
-    job = in_process_jobs(min(seeds, 5), tmp / "in_process")
+    The rest of a sweep, divided by its other jobs, is the cost of one job,
+    set against the sweep's jobs in this process (``in_process_jobs``).
+    ``ideal_speedup``: what these CPU costs allow on two free cores."""
+    jobs = runs[0]["jobs"]
+    one = {w: run_sweep(("seed=range(0,1)", "planner=iapf", "family=random_clutter", f"hydra.launcher.n_jobs={w}"),
+                        tmp / f"sweep_small_{w}") for w in (1, 2)}
+    job = in_process_jobs(planners, families, tmp / "in_process")
     per_job = {r["workers"]: (r["seconds"] - one[r["workers"]]["seconds"]) / (jobs - 1) for r in runs}
     per_job_cpu = {r["workers"]: (r["cpu_s"] - one[r["workers"]]["cpu_s"]) / (jobs - 1) for r in runs}
     start = process_seconds("pass")
@@ -633,8 +721,121 @@ def sweep_overhead(seeds: int, runs: list, tmp: Path) -> dict:
     }
 
 
+def benchmark_sweep(tmp: Path) -> dict:
+    """The experiment as its file has it (every planner, family and seed, on
+    every core), once: its wall time and the time to its first job."""
+    return {"command": shown_command(()), **run_sweep((), tmp / "benchmark")}
+
+
+def benchmark_targets(b: dict) -> list:
+    case = f"{b['jobs']} jobs, every core"
+    return [target("benchmark: time to the first job [s]", case, b["first_job_s"]),
+            target("benchmark: wall time [s]", case, b["seconds"])]
+
+
 # --------------------------------------------------------------------------
-# the long episode (section 5)
+# the first run of a fresh clone (section 6)
+# --------------------------------------------------------------------------
+
+
+def is_git_checkout(root: Path) -> bool:
+    """Whether ``root`` is the top of a git work tree (not a folder inside another's)."""
+    try:
+        top = subprocess.run(["git", "-C", str(root), "rev-parse", "--show-toplevel"], capture_output=True,
+                             text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return False
+    return Path(top).resolve() == root.resolve()
+
+
+@contextlib.contextmanager
+def fresh_copy(root: Path, dest: Path):
+    """The tree at ``root`` as a fresh clone has it, at ``dest``, for the
+    ``with`` block: in a git checkout, a worktree of HEAD (the committed
+    tree, no uncommitted edits, no ``__pycache__``: numba's cache next to
+    the sources included), removed after; else a copy of ``FRESH_COPY``
+    without the ``__pycache__`` folders."""
+    if is_git_checkout(root):
+        subprocess.run(["git", "-C", str(root), "worktree", "add", "--detach", str(dest), "HEAD"],
+                       capture_output=True, check=True)
+        try:
+            yield dest
+        finally:
+            subprocess.run(["git", "-C", str(root), "worktree", "remove", "--force", str(dest)],
+                           capture_output=True, check=True)
+        return
+    dest.mkdir(parents=True)
+    for name in FRESH_COPY:
+        if (root / name).is_dir():
+            shutil.copytree(root / name, dest / name, ignore=shutil.ignore_patterns("__pycache__"))
+        elif (root / name).is_file():
+            shutil.copy2(root / name, dest / name)
+    yield dest
+
+
+def first_run_call(copy: Path, cache: Path) -> dict:
+    """The README's main command in ``copy``: with cwd = the copy, ``python
+    -m`` imports the copy's package ahead of the installed one; numba's
+    cache in ``cache`` (NUMBA_CACHE_DIR)."""
+    return {"args": [sys.executable, "-m", "research.run"], "cwd": copy,
+            "env": {**os.environ, "NUMBA_CACHE_DIR": str(cache)}}
+
+
+def timed_run(call: dict) -> dict:
+    """Wall time [s] of the command of ``call`` (``first_run_call``), and
+    when [s after its start] it first wrote a line containing "compiling"
+    (any case) on stderr, None if never."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(call["args"], cwd=call["cwd"], env=call["env"], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+    said, tail = None, []
+    for line in proc.stderr:
+        if said is None and "compiling" in line.lower():
+            said = time.perf_counter() - t0
+        tail = [*tail[-20:], line]
+    proc.wait()
+    seconds = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise RuntimeError(f"{' '.join(call['args'][1:])} in {call['cwd']} failed:\n{''.join(tail)}")
+    return {"seconds": seconds, "says_compiling_at_s": said}
+
+
+def numba_cache_of(cache: Path, maths: Path) -> Path:
+    """Where numba, given NUMBA_CACHE_DIR = ``cache``, keeps the kernels of
+    the sources in ``maths``: a folder named after that folder and the sha1
+    of its absolute path (numba's _UserProvidedCacheLocator)."""
+    return cache / f"{maths.name}_{hashlib.sha1(str(maths).encode()).hexdigest()}"
+
+
+def first_run(tmp: Path, log=print) -> dict:
+    """``python -m research.run`` in a fresh copy of the tree (``fresh_copy``)
+    with an empty numba cache: the first run (compiling), then a second one
+    (loading the cache). ``compiled_the_copy``: the cache holds the copy's
+    kernels, so the copy's package ran, not the installed one."""
+    cache = tmp / "numba_cache"
+    with fresh_copy(ROOT, tmp / "fresh_clone") as copy:
+        call = first_run_call(copy, cache)
+        commit = subprocess.run(["git", "-C", str(copy), "rev-parse", "HEAD"], capture_output=True,
+                                text=True).stdout.strip() or None
+        cold = timed_run(call)
+        log(f"  first run: {cold['seconds']:.1f} s")
+        warm = timed_run(call)
+        compiled_the_copy = numba_cache_of(cache, (copy / "research" / "maths").resolve()).is_dir()
+    return {"command": "python -m research.run", "copy": "git worktree of HEAD" if commit else "copied files",
+            "commit": commit, "cold_s": cold["seconds"], "warm_s": warm["seconds"],
+            "says_compiling": cold["says_compiling_at_s"] is not None,
+            "says_compiling_at_s": cold["says_compiling_at_s"], "compiled_the_copy": compiled_the_copy,
+            "cache_bytes": sum(f.stat().st_size for f in cache.rglob("*") if f.is_file())}
+
+
+def first_run_targets(f: dict) -> list:
+    return [target("first run of a fresh clone [s]", "python -m research.run, empty numba cache", f["cold_s"]),
+            target("second run [s]", "python -m research.run, numba cache present", f["warm_s"]),
+            target("first run says it compiles", "a line with \"compiling\" on stderr", f["says_compiling"])]
+
+
+# --------------------------------------------------------------------------
+# the long episode (section 7)
 # --------------------------------------------------------------------------
 
 
@@ -694,38 +895,8 @@ def long_episode(steps: int, tmp: Path) -> dict:
 
 
 # --------------------------------------------------------------------------
-# the machine (section 6)
+# the machine (section 8)
 # --------------------------------------------------------------------------
-
-
-COMPILE_PROBE = """
-import time
-t0 = time.perf_counter()
-from research.maths import potential_fields, velocity_obstacles
-velocity_obstacles.warm_up()  # every compiled entry point once
-potential_fields.warm_up()
-print(time.perf_counter() - t0)
-"""
-
-
-def compile_cost(tmp: Path) -> dict | None:
-    """[s] import + one call of every compiled entry point in a fresh process,
-    with an empty numba cache (cold: compiles) and then with that cache
-    (warm: loads); None when numba is not installed."""
-    if _version("numba") is None:
-        return None
-    cache = tmp / "numba_cache"
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
-
-    def once() -> float:
-        out = subprocess.run([sys.executable, "-c", COMPILE_PROBE], cwd=ROOT, env=env, capture_output=True,
-                             text=True, check=True).stdout
-        return float(out.strip().splitlines()[-1])
-
-    cold = once()
-    warm = once()
-    size = sum(f.stat().st_size for f in cache.rglob("*") if f.is_file())
-    return {"cold_s": cold, "warm_s": warm, "cache_bytes": size}
 
 
 def _version(package: str) -> str | None:
@@ -788,13 +959,17 @@ def _cell(r: dict) -> str:
 
 
 def _sweep_table(runs: list) -> list[str]:
-    lines = ["| workers | run | wall [s] | episodes / s | CPU [s] | cores busy | load average before | job [s] | "
-             "jobs in flight |", "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| workers | run | wall [s] | first job [s] | episodes / s | CPU [s] | cores busy | load average before "
+             "| job [s] | jobs in flight | failed jobs |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in runs:
-        lines.append(f"| {r['workers']} | {r['repeat'] + 1} | {r['seconds']:.1f} | {r['episodes_per_s']:.2f} | "
-                     f"{r['cpu_s']:.1f} | {r['cores_used']:.2f} | {r['load_before']:.2f} | {r['mean_job_s']:.3f} | "
-                     f"{r['jobs_in_flight']:.2f} |")
+        lines.append(f"| {r['workers']} | {r['repeat'] + 1} | {r['seconds']:.1f} | {r['first_job_s']:.1f} | "
+                     f"{r['episodes_per_s']:.2f} | {r['cpu_s']:.1f} | {r['cores_used']:.2f} | {r['load_before']:.2f} | "
+                     f"{r['mean_job_s']:.3f} | {r['jobs_in_flight']:.2f} | {r['jobs_failed']} |")
     return lines
+
+
+def _value(v: float | bool, spec: str = ".3g") -> str:
+    return ("yes" if v else "no") if isinstance(v, bool) else format(v, spec)
 
 
 def render(result: dict) -> str:
@@ -863,8 +1038,10 @@ def render(result: dict) -> str:
                       "whose blocks at the two sizes ran at different times.", ""]
     lines += ["## Targets", "", "| target | case | measured | limit | |", "|---|---|---|---|---|"]
     for t in result["targets"]:
-        lines.append(f"| {t['name']} | {t['kind']} | {t['value']:.3g} | {t['comparison']} {t['limit']:g} | "
-                     f"{'met' if t['met'] else '**missed**'} |")
+        lines.append(f"| {t['name']} | {t['kind']} | {_value(t['value'])} | {t['comparison']} {_value(t['limit'], 'g')} | "
+                     f"{'met' if t['met'] else '**not met**'} |")
+    if result["benchmark"] is None:
+        lines.append("\nNot measured in a quick run: the 800-job benchmark's two targets.")
     lines.append("")
 
     lines += [f"## Logging cost: the 5.1 episode ({LOG_SCENARIO}), median of {result['options']['log_repeats']} "
@@ -877,10 +1054,11 @@ def render(result: dict) -> str:
     lines.append("")
 
     s = result["sweep"]
-    lines += [f"## Sweep throughput: {s['jobs']} jobs", "", f"`python {s['command']}`", ""]
+    lines += [f"## Sweep throughput: {s['jobs']} jobs, N = 1 and 2 workers", "", f"`{s['command']}`", ""]
     lines += _sweep_table(s["runs"])
-    lines += ["", "cores busy: CPU time of the sweep's processes over its wall time; job: a job's own wall "
-              "time (from its files); jobs in flight: how many ran at once on average."]
+    lines += ["", "first job: from the command's start to the first job's (its .hydra/config.yaml); cores busy: CPU "
+              "time of the sweep's processes over its wall time; job: a job's own wall time (from its files); jobs "
+              "in flight: how many ran at once on average."]
     lines += ["", f"speed-up 2 vs 1 workers: {s['speedup']:.2f} (fastest of {s['repeats']} runs each: "
               f"{s['best_s']['1']:.2f} s and {s['best_s']['2']:.2f} s); {s['speedup_median']:.2f} from the medians; "
               f"{s['speedup_of_the_jobs']:.2f} for the jobs' span (from the first job's start to the last one's end: "
@@ -889,6 +1067,13 @@ def render(result: dict) -> str:
         j = s["joblib"]
         lines += ["The same sweep through Hydra's joblib launcher, for comparison:", "", f"`python {j['command']}`",
                   ""] + _sweep_table(j["runs"]) + ["", f"speed-up 2 vs 1 workers through joblib: {j['speedup']:.2f}", ""]
+    b = result["benchmark"]
+    if b is not None:
+        lines += [f"## The benchmark: {b['jobs']} jobs, once", "", f"`{b['command']}`", "",
+                  f"- wall time {b['seconds']:.1f} s, the first job started after {b['first_job_s']:.1f} s; "
+                  f"{b['jobs_failed']} failed jobs",
+                  f"- CPU {b['cpu_s']:.1f} s ({b['cores_used']:.2f} cores busy), load average before "
+                  f"{b['load_before']:.2f}; a job {b['mean_job_s']:.3f} s, {b['jobs_in_flight']:.2f} in flight", ""]
     if s["overhead"]:
         o = s["overhead"]
         lines += [
@@ -928,12 +1113,16 @@ def render(result: dict) -> str:
     lines += [f"## Long episode: {e['steps']} steps among {e['obstacles']} static discs, {e['planner']}, fully logged",
               "", f"- outcome {e['outcome']}, {e['seconds']:.1f} s",
               f"- peak RSS {e['peak_rss_kib'] / 1024:.0f} MiB, .rrd {e['rrd_bytes'] / 2**20:.1f} MiB", ""]
-    c = result.get("compile")
-    lines += ["## Compile cost of the numba code (research.maths.velocity_obstacles, research.maths.potential_fields)", ""]
-    if c is not None:
-        lines += [f"- first use on a fresh machine (import, compile, first call): {c['cold_s']:.1f} s, once; "
-                  f"the cache it writes: {c['cache_bytes'] / 2**20:.1f} MiB",
-                  f"- every later process (import, load the cache, first call): {c['warm_s']:.2f} s", ""]
+    f = result["first_run"]
+    said = (f"said it compiles after {f['says_compiling_at_s']:.1f} s" if f["says_compiling"]
+            else "**never said it compiles**")
+    lines += [f"## First run of a fresh clone: `{f['command']}`", "",
+              f"- in a {f['copy']}" + (f" ({f['commit']})" if f["commit"] else "") + ", with an empty numba cache: "
+              f"{f['cold_s']:.1f} s; {said}; the numba cache it wrote: {f['cache_bytes'] / 2**20:.1f} MiB",
+              f"- the second run, loading that cache: {f['warm_s']:.2f} s"]
+    if not f["compiled_the_copy"]:
+        lines.append("- **the cache holds no kernels of the copy: the runs imported another tree's package**")
+    lines.append("")
     return "\n".join(lines)
 
 
@@ -946,7 +1135,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m research.bench", description=__doc__.split("\n\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true",
-                        help="N up to 1000, short timing budgets, a small sweep and a short long episode")
+                        help="N up to 1000, short timing budgets, a 10-job sweep, no 800-job benchmark and a "
+                             "short long episode")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"the JSON report (default {DEFAULT_OUT})")
     parser.add_argument("--repeats", type=int, default=None,
                         help="most calls per timed step (default 2000, quick 50); fewer when one call is slow")
@@ -954,9 +1144,12 @@ def main(argv: list[str] | None = None) -> int:
                         help="[s] timing budget per planner, size and kind (default 1.0, quick 0.02)")
     parser.add_argument("--log-repeats", type=int, default=None, help="logged episodes per planner (default 7, quick 1)")
     parser.add_argument("--sweep-seeds", type=int, default=None,
-                        help="seeds of the sweep; jobs = 2 x seeds (default 20, quick 2)")
+                        help=f"seeds of the throughput sweep; jobs = 8 planners (quick 2) x 5 families x seeds "
+                             "(default {SWEEP_SEEDS}, quick {QUICK_SWEEP_SEEDS})")
     parser.add_argument("--sweep-repeats", type=int, default=None,
-                        help="runs of the sweep per worker count, interleaved (default 3, quick 1)")
+                        help=f"runs of the sweep per worker count, interleaved (default {SWEEP_REPEATS}, quick 1)")
+    parser.add_argument("--joblib", action="store_true",
+                        help="also run the sweep once per worker count through Hydra's joblib launcher")
     parser.add_argument("--long-steps", type=int, default=None, help="steps of the long episode (default 100000, quick 200)")
     parser.add_argument("--seed", type=int, default=0, help="the scenes' seed")
     parser.add_argument("--reset-limit", type=float, default=None,
@@ -974,8 +1167,9 @@ def main(argv: list[str] | None = None) -> int:
     lo = min(hi, 3 if quick else 20)
     budget = args.budget if args.budget is not None else (0.02 if quick else 1.0)
     log_repeats = args.log_repeats or (1 if quick else 7)
-    sweep_seeds = args.sweep_seeds or (2 if quick else 20)
-    sweep_repeats = args.sweep_repeats or (1 if quick else 3)
+    sweep_seeds = args.sweep_seeds or (QUICK_SWEEP_SEEDS if quick else SWEEP_SEEDS)
+    sweep_planners = QUICK_SWEEP_PLANNERS if quick else ()
+    sweep_repeats = args.sweep_repeats or (1 if quick else SWEEP_REPEATS)
     long_steps = args.long_steps or (200 if quick else 100_000)
     reset_limit = args.reset_limit if args.reset_limit is not None else (5.0 if quick else 120.0)
     started = time.perf_counter()
@@ -989,14 +1183,14 @@ def main(argv: list[str] | None = None) -> int:
         "machine": machine(),
         "options": {"quick": quick, "sizes": list(sizes), "max_repeats": hi, "min_repeats": lo,
                     "budget_s": budget, "log_repeats": log_repeats, "sweep_seeds": sweep_seeds,
-                    "sweep_repeats": sweep_repeats,
+                    "sweep_planners": list(sweep_planners), "sweep_repeats": sweep_repeats, "joblib": args.joblib,
                     "long_steps": long_steps, "reset_limit_s": reset_limit, "seed": args.seed, "scenes": "research.bench.scenes"},
     }
     with tempfile.TemporaryDirectory(prefix="bench_") as tmp, \
             initialize_config_dir(version_base="1.3", config_dir=str(CONF)):
         tmp = Path(tmp)
-        progress("0. compile cost of the numba code")
-        result["compile"] = compile_cost(tmp)
+        progress("6. the first run of a fresh clone (first: it compiles on a machine that has nothing else to do)")
+        result["first_run"] = first_run(tmp, progress)
         progress("1-2. planner steps and the ORCA reference: set-up")
         cells, result["skipped"], result["skipped_cells"] = step_cells(
             sizes, budget, lo, hi, args.seed, reset_limit, progress)
@@ -1017,11 +1211,17 @@ def main(argv: list[str] | None = None) -> int:
         result["logging"] = logging_cost(log_repeats, tmp)
         targets += [target("logged / unlogged episode", r["planner"], r["ratio"]) for r in result["logging"]]
         progress("4. sweep throughput")
-        result["sweep"] = sweep_throughput(sweep_seeds, tmp, diagnose=not quick, repeats=sweep_repeats,
-                                           compare=not quick, log=progress)
+        result["sweep"] = sweep_throughput(sweep_seeds, sweep_planners, tmp, diagnose=not quick,
+                                           repeats=sweep_repeats, joblib=args.joblib, log=progress)
         targets.append(target("sweep speed-up, 2 vs 1 workers", f"{result['sweep']['jobs']} jobs",
                               result["sweep"]["speedup"]))
-        progress("5. long episode")
+        result["benchmark"] = None
+        if not quick:
+            progress("5. the 800-job benchmark")
+            result["benchmark"] = benchmark_sweep(tmp)
+            targets += benchmark_targets(result["benchmark"])
+        targets += first_run_targets(result["first_run"])
+        progress("7. long episode")
         result["long_episode"] = long_episode(long_steps, tmp)
         targets.append(target("peak RSS of the long episode [MiB]", f"{long_steps} steps",
                               result["long_episode"]["peak_rss_kib"] / 1024))

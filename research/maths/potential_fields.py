@@ -258,14 +258,22 @@ def force_to_velocity(force, max_speed: float, gains: GainsConfig) -> np.ndarray
     return np.array(velocity_command(float(force[0]), float(force[1]), float(max_speed), unit, gain))
 
 
-def warm_up() -> None:
-    """Call every compiled entry point once, on two discs of its own: numba
-    loads their machine code from its on-disk cache (or compiles it, on a
-    fresh checkout) here instead of in the first step that needs it."""
+# What ``warm_up`` can call, by name: the planners' field at the robot, and
+# the field at many points (IAPF-SA's grid).
+WARM_UP_PARTS = ("field", "forces")
+
+
+def warm_up(parts=WARM_UP_PARTS) -> None:
+    """Call the compiled entry points named by ``parts`` (all by default)
+    once, on two discs of its own: numba loads their machine code from its
+    on-disk cache (or compiles it, on a fresh checkout) here instead of in
+    the first step that needs it."""
     c, r, g = disc_arrays(np.array([[1.0, 0.0], [0.0, 1.0]]), np.array([0.3, 0.3]), np.array([0, 0]))
     u = np.zeros_like(c)
     goal = np.array([2.0, 2.0])
     for law in (apf_law(GainsConfig()), iapf_law(GainsConfig())):
-        forces(np.zeros((1, 2)), goal, c, r, g, 0.2, *law)
-        field_command(0.0, 0.0, 2.0, 2.0, c, r, g, 0.2, 1.0, False, 1.0, *law)
-        field_command_ttc(0.0, 0.0, 2.0, 2.0, c, r, g, u, 0.2, 1.0, False, 1.0, 0.0, *law)
+        if "forces" in parts:
+            forces(np.zeros((1, 2)), goal, c, r, g, 0.2, *law)
+        if "field" in parts:
+            field_command(0.0, 0.0, 2.0, 2.0, c, r, g, 0.2, 1.0, False, 1.0, *law)
+            field_command_ttc(0.0, 0.0, 2.0, 2.0, c, r, g, u, 0.2, 1.0, False, 1.0, 0.0, *law)

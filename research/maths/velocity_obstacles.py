@@ -1604,12 +1604,34 @@ _WARM_RADII = np.array([0.3, 0.2, 0.2, 0.25])
 _WARM_VELOCITIES = np.array([[0.0, 0.0], [0.0, 0.0], [0.0, 0.4], [-0.3, 0.0]])
 
 
-def warm_up() -> None:
-    """Call every entry point once with the default VO settings, on the
-    module's own small scene: numba then loads their machine code from its
-    on-disk cache, or compiles it on a fresh checkout, here instead of in the
-    first step that needs it. research's sweep launcher runs it in each
-    worker as the worker starts (``research.run.warm_up``)."""
+def _warm_mv_pieces(step, c) -> None:
+    """What ``_max_velocity`` calls bar ``_fallback`` (``warm_up``'s
+    "mv_fallback"), on the warm-up scene."""
+    p, g, vc, max_speed, max_accel, dt, radius, centers, radii, velocities = step
+    rv, gx, gy, cd, _, _ = _setup(p, g, vc, max_speed, max_accel, dt, radius, centers, radii, velocities,
+                                  c.horizon, c.margin)
+    delta = _NUDGE * rv[5]
+    tol = 10.0 * delta
+    lens = _lens_candidates(rv, gx, gy, delta, tol)
+    lines, ranges, circles, cranges, order, pieces, count, fixed = _wedge_geometry(rv, gx, gy, cd, c.horizon, lens,
+                                                                                  delta, tol)
+    _fastest_in_wedge(c.half_angle, -1.0, gx, gy, rv, delta, tol, fixed, lines, ranges, circles, cranges, cd, order,
+                      c.horizon, pieces, count, math.nan, np.empty((0, 8)))
+
+
+# What ``warm_up`` can call, by name: each compiles (or loads) what one
+# entry point needs. "mv_pieces" and "mv_fallback" are what "mv" calls,
+# which two processes can compile at once on a fresh checkout.
+WARM_UP_PARTS = ("mv_pieces", "mv_fallback", "mv", "tg", "union", "ttc", "picture", "cone_edges", "samples",
+                 "entry_times")
+
+
+def warm_up(parts=WARM_UP_PARTS) -> None:
+    """Call the entry points named by ``parts`` (all by default) once with
+    the default VO settings, on the module's own small scene: numba then
+    loads their machine code from its on-disk cache, or compiles it on a
+    fresh checkout, here instead of in the first step that needs it.
+    ``research.run`` picks the parts a planner needs."""
     from research.config import VOConfig
 
     c = VOConfig()
@@ -1617,13 +1639,27 @@ def warm_up() -> None:
     max_speed, max_accel, dt, radius = 1.0, 2.0, 0.1, 0.2
     scene = (_WARM_CENTERS, _WARM_RADII, _WARM_VELOCITIES)
     step = (position, goal, velocity, max_speed, max_accel, dt, radius, *scene)
-    max_velocity(*step, horizon=c.horizon, margin=c.margin, half_angle=c.half_angle, widen_step=c.widen_step,
-                 accept_stop=c.accept_stop, n_headings=c.n_headings, n_speeds=c.n_speeds)
-    to_goal(*step, horizon=c.horizon, margin=c.margin, n_headings=c.n_headings, n_speeds=c.n_speeds)
-    time_to_collision(velocity, position, radius, *scene, c.margin)
-    in_union(velocity, position, radius, *scene, c.margin, c.horizon)
-    picture(position, velocity, max_speed, max_accel, dt, radius, *scene, horizon=c.horizon, margin=c.margin,
-            n_headings=c.n_headings, n_speeds=c.n_speeds)
-    entry_times(np.ones((2, 3)), -np.ones((2, 3)), np.zeros((2, 3)), np.ones(3), np.ones(3))
-    reachable_velocity_samples(velocity, max_speed, max_accel, dt, n_headings=c.n_headings, n_speeds=c.n_speeds)
-    cone_edges(position, radius, *scene, c.margin)
+    calls = {
+        "mv_pieces": lambda: _warm_mv_pieces(step, c),
+        # the argument types of the call in ``_max_velocity``
+        # with arguments of the types ``_max_velocity`` passes: an RV row, candidates, no cones
+        "mv_fallback": lambda: _fallback(np.array([max_speed, 0.5, 0.0, max_accel * dt, _RV_TOLERANCE, max_speed]),
+                                         np.zeros((1, 2)), np.empty((0, 12)), 1.0, 0.0, int(c.n_headings),
+                                         int(c.n_speeds)),
+        "mv": lambda: max_velocity(*step, horizon=c.horizon, margin=c.margin, half_angle=c.half_angle,
+                                   widen_step=c.widen_step, accept_stop=c.accept_stop, n_headings=c.n_headings,
+                                   n_speeds=c.n_speeds),
+        "tg": lambda: to_goal(*step, horizon=c.horizon, margin=c.margin, n_headings=c.n_headings,
+                              n_speeds=c.n_speeds),
+        "union": lambda: in_union(velocity, position, radius, *scene, c.margin, c.horizon),
+        "ttc": lambda: time_to_collision(velocity, position, radius, *scene, c.margin),
+        "picture": lambda: picture(position, velocity, max_speed, max_accel, dt, radius, *scene, horizon=c.horizon,
+                                   margin=c.margin, n_headings=c.n_headings, n_speeds=c.n_speeds),
+        "cone_edges": lambda: cone_edges(position, radius, *scene, c.margin),
+        "samples": lambda: reachable_velocity_samples(velocity, max_speed, max_accel, dt, n_headings=c.n_headings,
+                                                      n_speeds=c.n_speeds),
+        "entry_times": lambda: entry_times(np.ones((2, 3)), -np.ones((2, 3)), np.zeros((2, 3)), np.ones(3),
+                                           np.ones(3)),
+    }
+    for part in parts:
+        calls[part]()

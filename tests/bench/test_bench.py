@@ -2,17 +2,26 @@
 
 Timing values are read by people, never asserted here: the test checks that
 every section is there with its documented keys, that every registered
-planner has its rows, and that the numbers are finite and positive.
+planner has its rows, and that the numbers are finite and positive. The
+minutes-long parts (the fresh clone's first run, which compiles, and the
+800-job benchmark, which a quick run skips) are tested through their pure
+parts: the fresh copy and its command, the time to the first job from a
+sweep dir made here, the targets' limits and comparisons.
 """
 
 import json
 import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
-from research.bench.benchmark import (BLOCKS, GROWTH_MIN_CALLS, GROWTH_ROUNDS, QUICK_SIZES, Cell, growth_ratios, main, render,
-                            time_cells)
+from research.bench import benchmark
+from research.bench.benchmark import (BLOCKS, GROWTH_MIN_CALLS, GROWTH_ROUNDS, QUICK_SIZES, Cell, benchmark_targets,
+                                      first_job_s, first_run_call, first_run_targets, fresh_copy, growth_ratios,
+                                      job_times, main, render, target, time_cells, timed_run)
 from research.planners import REGISTRY
 
 STEP_KEYS = {"planner", "mode", "n", "moving", "median_us", "q10_us", "q90_us", "repeats", "reset_s", "block_medians_us"}
@@ -21,6 +30,12 @@ TARGET_KEYS = {"name", "kind", "value", "limit", "comparison", "met"}
 LOG_KEYS = {"planner", "steps", "unlogged_ms", "logged_ms", "ratio", "log_us_per_step"}
 LONG_KEYS = {"steps", "requested_steps", "obstacles", "planner", "outcome", "seconds", "peak_rss_kib",
              "peak_rss_children_kib", "rrd_bytes"}
+FIRST_RUN_KEYS = {"command", "copy", "commit", "cold_s", "warm_s", "says_compiling", "says_compiling_at_s",
+                  "compiled_the_copy", "cache_bytes"}
+# what the fixture's report gets in place of the fresh clone's first run (tens of seconds of compiling)
+FIRST_RUN = {"command": "python -m research.run", "copy": "git worktree of HEAD", "commit": "0" * 40, "cold_s": 24.0,
+             "warm_s": 2.5, "says_compiling": True, "says_compiling_at_s": 1.5, "compiled_the_copy": True,
+             "cache_bytes": 2**20}
 
 
 def positive(x) -> bool:
@@ -31,14 +46,17 @@ def positive(x) -> bool:
 def report(tmp_path_factory):
     out = tmp_path_factory.mktemp("bench") / "bench.json"
     args = ["--quick", "--repeats", "3", "--budget", "0", "--long-steps", "50", "--profile", "--out", str(out)]
-    assert main(args) == 0
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(benchmark, "first_run", lambda tmp, log: dict(FIRST_RUN))
+        assert main(args) == 0
     assert not out.with_name(out.name + ".partial").exists()
     return json.loads(out.read_text())
 
 
 def test_every_section_is_there(report):
     assert {"machine", "options", "step_cost", "skipped", "skipped_cells", "orca_reference", "targets", "logging", "sweep",
-            "long_episode", "compile", "growth"} <= set(report)
+            "benchmark", "first_run", "long_episode", "growth"} <= set(report)
+    assert report["benchmark"] is None  # quick: no 800-job benchmark
     m = report["machine"]
     assert {"cpu", "cores", "ram_bytes", "python", "numpy", "rerun", "git_commit"} <= set(m)
     assert positive(m["cores"]) and positive(m["ram_bytes"]) and m["python"] and m["numpy"] and m["rerun"]
@@ -78,10 +96,15 @@ def test_orca_reference_and_targets(report):
         assert {(r["n"], r["moving"]) for r in orca} == {(n, m) for n in QUICK_SIZES for m in (False, True)}
         assert "N+1 agents" in render(report)  # the table says what do_step covers
     targets = report["targets"]
-    assert all(set(t) == TARGET_KEYS and positive(t["value"]) and isinstance(t["met"], bool) for t in targets)
+    assert all(set(t) == TARGET_KEYS and isinstance(t["met"], bool) for t in targets)
+    assert all(positive(t["value"]) or isinstance(t["value"], bool) for t in targets)
     names = {t["name"] for t in targets}
-    assert {"logged / unlogged episode", "sweep speed-up, 2 vs 1 workers",
-            "peak RSS of the long episode [MiB]"} <= names
+    assert {"logged / unlogged episode", "sweep speed-up, 2 vs 1 workers", "first run of a fresh clone [s]",
+            "second run [s]", "first run says it compiles", "peak RSS of the long episode [MiB]"} <= names
+    assert not names & {"benchmark: time to the first job [s]", "benchmark: wall time [s]"}  # quick
+    text = render(report)
+    assert "| first run says it compiles | " in text and "| yes | == yes | met |" in text
+    assert "Not measured in a quick run: the 800-job benchmark" in text
     if orca:
         assert {"iapf / ORCA", "MVVO / ORCA"} <= names
     assert report["growth"] == [] and "cost(10000) / cost(1000)" not in names  # quick: N <= 1000
@@ -103,13 +126,16 @@ def test_logging_sweep_and_long_episode(report):
         assert math.isfinite(r["log_us_per_step"])  # a difference of two timings: may be negative
     sweep = report["sweep"]
     assert [(r["workers"], r["repeat"]) for r in sweep["runs"]] == [(1, 0), (2, 0)]  # quick: one run each
+    assert sweep["jobs"] == 10 and all(r["jobs"] == 10 and r["jobs_failed"] == 0 for r in sweep["runs"])
+    assert sweep["command"].startswith("python -m research.run -m experiment=benchmark 'seed=range(0,1)' "
+                                       "planner=iapf,iapf_mvvo")
     assert sweep["joblib"] is None and positive(sweep["speedup_median"])
     assert sweep["best_s"] == {"1": sweep["runs"][0]["seconds"], "2": sweep["runs"][1]["seconds"]}
     assert positive(sweep["jobs"]) and positive(sweep["speedup"])
     for r in sweep["runs"]:
         assert all(positive(r[k]) for k in ("seconds", "episodes_per_s", "cpu_s", "cores_used", "mean_job_s",
-                                            "jobs_in_flight", "span_s"))
-        assert r["span_s"] < r["seconds"]  # the jobs' span lies within the sweep
+                                            "jobs_in_flight", "span_s", "first_job_s"))
+        assert r["first_job_s"] + r["span_s"] < r["seconds"]  # the jobs lie within the sweep
     assert sweep["speedup_of_the_jobs"] == pytest.approx(sweep["runs"][0]["span_s"] / sweep["runs"][1]["span_s"])
     long = report["long_episode"]
     assert set(long) == LONG_KEYS
@@ -129,16 +155,6 @@ def test_the_sweep_diagnosis_renders(report):
     text = render({**report, "sweep": {**report["sweep"], "overhead": overhead, "joblib": joblib}})
     assert "Where the time goes" in text and "1.80" in text
     assert "speed-up 2 vs 1 workers through joblib: 1.23" in text
-
-
-def test_compile_cost_is_measured_apart_from_the_steps(report):
-    c = report["compile"]
-    if report["machine"].get("numba") is None:
-        assert c is None
-        return
-    # a cold compile writes the cache a warm start then only loads
-    assert positive(c["cold_s"]) and positive(c["warm_s"]) and c["cache_bytes"] > 0
-    assert c["warm_s"] < c["cold_s"]
 
 
 def test_cells_are_timed_in_interleaved_blocks_and_keep_the_lowest_block_median():
@@ -203,3 +219,106 @@ def test_growth_is_timed_in_pairs_that_see_the_same_machine_phase(report):
     assert growth[0]["table_ratio"] == pytest.approx(8.0 * 2.5)
     text = render({**report, "growth": growth})
     assert "timed in pairs" in text and "| static, lin | 8.00 (" in text
+
+
+def _touch(path, mtime: float) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("x")
+    os.utime(path, (mtime, mtime))
+
+
+def test_time_to_the_first_job_is_the_earliest_hydra_config_of_a_job(tmp_path):
+    """experiment=benchmark nests job dirs as family/planner/seed_N; Hydra
+    writes .hydra/config.yaml as a job starts, the run its own config.yaml
+    and metrics.json as it ends: only the first counts as a start."""
+    started = 1_000_000.0
+    _touch(tmp_path / "multirun.yaml", started + 0.5)
+    _touch(tmp_path / "crowd" / "iapf" / "seed_0" / ".hydra" / "config.yaml", started + 4.5)
+    _touch(tmp_path / "crowd" / "iapf" / "seed_0" / "metrics.json", started + 5.0)
+    _touch(tmp_path / "traps" / "dwa" / "seed_1" / ".hydra" / "config.yaml", started + 2.25)
+    _touch(tmp_path / "traps" / "dwa" / "seed_1" / "metrics.json", started + 3.25)
+    _touch(tmp_path / "traps" / "dwa" / "seed_1" / "config.yaml", started + 1.0)  # not a start
+    assert first_job_s(tmp_path, started) == pytest.approx(2.25)
+    # two jobs of 0.5 s and 1 s over the 2.75 s from the first start to the last end
+    times = job_times(tmp_path)
+    assert times["mean_job_s"] == pytest.approx(0.75) and times["span_s"] == pytest.approx(2.75)
+    assert times["jobs_in_flight"] == pytest.approx(1.5 / 2.75)
+    assert math.isnan(first_job_s(tmp_path / "crowd" / "iapf" / "seed_0" / ".hydra", started))  # no job below
+
+
+def test_the_targets_limits_and_comparisons():
+    # the redesign issue's limits, each with its comparison
+    assert {name: benchmark.TARGETS[name] for name in (
+        "iapf / ORCA", "MVVO / ORCA", "cost(10000) / cost(1000)", "sweep speed-up, 2 vs 1 workers",
+        "benchmark: time to the first job [s]", "benchmark: wall time [s]", "first run of a fresh clone [s]",
+        "second run [s]", "first run says it compiles")} == {
+        "iapf / ORCA": (1.0, "<="), "MVVO / ORCA": (2.0, "<="), "cost(10000) / cost(1000)": (10.0, "<"),
+        "sweep speed-up, 2 vs 1 workers": (1.6, ">="), "benchmark: time to the first job [s]": (10.0, "<="),
+        "benchmark: wall time [s]": (180.0, "<="), "first run of a fresh clone [s]": (30.0, "<="),
+        "second run [s]": (3.0, "<="), "first run says it compiles": (True, "==")}
+    # at the limit: met for <= and >=, missed for <; NaN (not measured) misses
+    assert target("iapf / ORCA", "", 1.0)["met"] and not target("iapf / ORCA", "", 1.01)["met"]
+    assert not target("cost(10000) / cost(1000)", "", 10.0)["met"] and target("cost(10000) / cost(1000)", "", 9.9)["met"]
+    assert target("sweep speed-up, 2 vs 1 workers", "", 1.6)["met"]
+    assert not target("sweep speed-up, 2 vs 1 workers", "", 1.59)["met"]
+    assert not target("benchmark: wall time [s]", "", math.nan)["met"]
+    said, silent = target("first run says it compiles", "", True), target("first run says it compiles", "", False)
+    assert said["met"] and said["value"] is True and not silent["met"] and silent["value"] is False
+
+    b = {"jobs": 800, "first_job_s": 9.9, "seconds": 181.0}
+    assert [(t["name"], t["kind"], t["met"]) for t in benchmark_targets(b)] == [
+        ("benchmark: time to the first job [s]", "800 jobs, every core", True),
+        ("benchmark: wall time [s]", "800 jobs, every core", False)]
+    f = {**FIRST_RUN, "cold_s": 31.0, "warm_s": 3.0, "says_compiling": False}
+    assert [(t["name"], t["value"], t["met"]) for t in first_run_targets(f)] == [
+        ("first run of a fresh clone [s]", 31.0, False), ("second run [s]", 3.0, True),
+        ("first run says it compiles", False, False)]
+
+
+def test_the_first_run_command_runs_the_copys_package_with_its_own_numba_cache(tmp_path):
+    call = first_run_call(tmp_path / "copy", tmp_path / "cache")
+    assert call["args"] == [sys.executable, "-m", "research.run"] and call["cwd"] == tmp_path / "copy"
+    assert call["env"]["NUMBA_CACHE_DIR"] == str(tmp_path / "cache")
+    # from the copy, python -m finds the copy's research.run before the installed package
+    _touch(tmp_path / "copy" / "research" / "__init__.py", 0.0)
+    (tmp_path / "copy" / "research" / "__init__.py").write_text("")
+    (tmp_path / "copy" / "research" / "run.py").write_text(
+        "import os, sys\nprint(__file__, os.environ['NUMBA_CACHE_DIR'])\n"
+        "print('compiling 3 kernels', file=sys.stderr, flush=True)\n")
+    out = subprocess.run(call["args"], cwd=call["cwd"], env=call["env"], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == [str((tmp_path / "copy" / "research" / "run.py").resolve()), str(tmp_path / "cache")]
+    timed = timed_run(call)
+    assert 0 < timed["says_compiling_at_s"] <= timed["seconds"]
+    (tmp_path / "copy" / "research" / "run.py").write_text("raise SystemExit(3)\n")
+    with pytest.raises(RuntimeError, match="failed"):
+        timed_run(call)
+
+
+def test_a_fresh_copy_outside_git_has_the_tree_without_caches(tmp_path):
+    root = tmp_path / "tree"
+    for name in ("research/__init__.py", "research/maths/__pycache__/kernel.nbi", "conf/config.yaml",
+                 "hydra_plugins/p/__init__.py", "paper_figures/f.py", "pyproject.toml", "runs/old/metrics.json"):
+        _touch(root / name, 0.0)
+    with fresh_copy(root, tmp_path / "copy") as copy:
+        files = {p.relative_to(copy).as_posix() for p in copy.rglob("*") if p.is_file()}
+    assert files == {"research/__init__.py", "conf/config.yaml", "hydra_plugins/p/__init__.py", "paper_figures/f.py",
+                     "pyproject.toml"}
+
+
+def test_a_fresh_copy_of_a_git_checkout_is_a_worktree_of_head_removed_after(tmp_path):
+    root = tmp_path / "repo"
+    git = ["git", "-C", str(root), "-c", "user.name=bench", "-c", "user.email=bench@example.org"]
+    subprocess.run(["git", "init", "-q", str(root)], check=True)
+    _touch(root / "research" / "__init__.py", 0.0)
+    subprocess.run([*git, "add", "."], check=True)
+    subprocess.run([*git, "commit", "-q", "-m", "tree"], check=True)
+    (root / "research" / "__init__.py").write_text("uncommitted")
+    _touch(root / "research" / "__pycache__" / "kernel.nbi", 0.0)
+    with fresh_copy(root, tmp_path / "copy") as copy:
+        assert (copy / "research" / "__init__.py").read_text() == "x"  # HEAD's, not the edit
+        assert not (copy / "research" / "__pycache__").exists()
+        listed = subprocess.run([*git, "worktree", "list"], capture_output=True, text=True, check=True).stdout
+        assert len(listed.splitlines()) == 2
+    assert not copy.exists()
+    listed = subprocess.run([*git, "worktree", "list"], capture_output=True, text=True, check=True).stdout
+    assert len(listed.splitlines()) == 1

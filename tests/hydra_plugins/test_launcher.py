@@ -232,53 +232,39 @@ def test_an_unpicklable_job_error_comes_back_as_text():
     assert _core.sendable(JobReturn(status=JobStatus.COMPLETED, _return_value=5)).return_value == 5
 
 
-KERNELS = '''
-from numba import njit
+def test_every_planner_has_a_kernel_plan_of_parts_that_exist():
+    """research.run.compile_kernels compiles, per planner, parts its maths
+    modules' warm_up knows; every registered planner is named (ORCA: none)."""
+    import importlib
+
+    import research.run as rr
+    from research.planners import REGISTRY
+
+    assert set(rr.KERNELS) | {"orca"} == set(REGISTRY)
+    plans = [rr.kernel_plan(name, True) for name in REGISTRY] + [rr.kernel_plan(None)]
+    for plan in plans:
+        for module, part in (pair for parts in plan for pair in parts):
+            assert part in importlib.import_module(f"research.maths.{module}").WARM_UP_PARTS, (module, part)
+    everything = {pair for parts in rr.kernel_plan(None) for pair in parts}
+    assert all(pair in everything for plan in plans for parts in plan for pair in parts)
 
 
-@njit(cache=True)
-def twice(x):
-    return 2 * x
-
-
-@staticmethod
-@njit(
-    cache=True,
-)
-def thrice(x):
-    return 3 * x
-
-
-@njit
-def uncached(x):
-    return x
-
-
-if __name__ == "__main__":
-    twice(1.0), thrice(1.0), uncached(1.0)
-'''
-
-
-def test_the_warm_up_knows_which_kernels_numba_will_compile(tmp_path, monkeypatch):
-    """research.run.warm_up (the research sweeps' warm-up, which says so
-    before it compiles) predicts numba's cache index files: none under an
-    empty cache, exactly numba's own names once numba has compiled."""
+def test_the_compile_message_appears_only_when_the_warm_up_is_slow(monkeypatch, capsys):
+    """One line when the kernels take longer than ANNOUNCE_AFTER (a fresh
+    cache), nothing when they load at once; the child that shares the work
+    is started only then."""
     import research.run as rr
 
-    source = tmp_path / "kernels.py"
-    source.write_text(KERNELS)
-    cache = tmp_path / "cache"
-    monkeypatch.setenv("NUMBA_CACHE_DIR", str(cache))
-    names = rr.cached_kernels(source)
-    assert len(names) == 2
-    [where] = rr.numba_cache_dirs(source)
-    assert not any((where / n).exists() for n in names)
-    r = subprocess.run([sys.executable, str(source)], capture_output=True, text=True, timeout=120,
-                       env=dict(os.environ, NUMBA_CACHE_DIR=str(cache)))
-    assert r.returncode == 0, r.stderr
-    assert sorted(p.name for p in where.glob("*.nbi")) == sorted(names)
-    # the project's own kernels, under an empty cache: every module that has some
-    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "empty"))
-    todo = rr.uncompiled_kernels()
-    with_kernels = [f"research.maths.{p.stem}" for p in sorted(rr.MATHS.glob("*.py")) if "cache=True" in p.read_text()]
-    assert sorted(todo) == with_kernels and all(n > 0 for n in todo.values())
+    started = []
+    monkeypatch.setattr(rr, "ANNOUNCE_AFTER", 0.05)
+    monkeypatch.setattr(rr, "_compile_child", lambda parts: started.append(parts) or subprocess.Popen(["true"]))
+    monkeypatch.setattr(rr, "compile_parts", lambda parts: None)
+    monkeypatch.setattr(rr, "_COMPILED", {})
+    rr.compile_kernels("iapf_mvvo", True)
+    assert capsys.readouterr().err == "" and started == []
+    monkeypatch.setattr(rr, "_COMPILED", {})
+    monkeypatch.setattr(rr, "compile_parts", lambda parts: time.sleep(0.3) if parts and parts[0][1] == "mv_pieces" else None)
+    rr.compile_kernels("iapf_mvvo", True)
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "compiling the numba kernels of iapf_mvvo once" in err
+    assert started == [rr.kernel_plan("iapf_mvvo", True)[1]]

@@ -239,9 +239,9 @@ def import_violations(source: str, filename: str = "<source>") -> list[str]:
                 bad.append(f"from {node.module} import ...")
             if root != "research":
                 continue
-            if node.module == "research":  # from research import planners
-                names = [f"research.{a.name}" for a in node.names]
-                bad += [f"from research import {n.split('.')[1]}" for n in names if n not in ALLOWED_RESEARCH]
+            if node.module in ("research", "research.log"):  # from research.log import reader
+                names = [f"{node.module}.{a.name}" for a in node.names]
+                bad += [f"from {node.module} import {n.rpartition('.')[2]}" for n in names if n not in ALLOWED_RESEARCH]
             elif node.module not in ALLOWED_RESEARCH:
                 bad.append(f"from {node.module} import ...")
             elif node.module == "research.log.writer":
@@ -260,7 +260,7 @@ def test_the_import_checker_catches_what_it_must():
                    "import importlib", "__import__('research.episode.simulate')"):
         assert import_violations(source), source
     for source in ("from research.log.reader import load_run", "import research.log.reader as L",
-                   "from research.log.writer import COMMAND, FORCES", "from research import logs",
+                   "from research.log.writer import COMMAND, FORCES", "from research.log import reader",
                    "from paper_figures import style", "from . import style", "import numpy as np"):
         assert not import_violations(source), source
 

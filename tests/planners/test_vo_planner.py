@@ -76,8 +76,9 @@ def test_the_vo_group_has_no_backend_key(planner):
 
 
 def test_the_sweep_warm_up_loads_everything_a_logged_mvvo_or_iapf_run_calls():
-    """research.run.warm_up (each sweep worker runs it as it starts) leaves
-    nothing for a logged IAPF-MVVO, iapf, TG or DWA run to load or compile: no
+    """research.run.compile_kernels("iapf_mvvo") (the main command's) leaves
+    nothing for its logged run to compile, and research.run.warm_up (each
+    sweep worker runs it as it starts) nothing for iapf, TG or DWA runs: no
     compiled function gets a new signature in the runs, and rerun is
     imported."""
     pytest.importorskip("numba")
@@ -86,16 +87,21 @@ import sys, tempfile
 from pathlib import Path
 from numba.core.registry import CPUDispatcher
 from research import run as r
-r.warm_up()
-assert "rerun" in sys.modules
 from research.maths import potential_fields, velocity_obstacles
 dispatchers = {f"{m.__name__}.{k}": d for m in (potential_fields, velocity_obstacles) for k, d in vars(m).items()
                if isinstance(d, CPUDispatcher)}
+# the main command's plan alone covers its logged run
+r.compile_kernels("iapf_mvvo", True)
 before = {k: len(d.signatures) for k, d in dispatchers.items()}
 from tests.conftest import compose_run
 _, cfg = compose_run(["scenario=two_static", "planner=iapf_mvvo"])
 m = r.run(cfg, Path(tempfile.mkdtemp()), "warm-up test")
 assert m["mode_switches"] >= 1, m  # the run reached MVVO mode
+after = {k: len(d.signatures) for k, d in dispatchers.items()}
+assert after == before, {k: (before[k], after[k]) for k in before if after[k] != before[k]}
+r.warm_up()
+assert "rerun" in sys.modules
+before = {k: len(d.signatures) for k, d in dispatchers.items()}
 for planner in ("iapf", "vo_tg", "dwa"):
     _, cfg = compose_run(["scenario=two_static", f"planner={planner}"])
     r.run(cfg, Path(tempfile.mkdtemp()), "warm-up test")
