@@ -14,9 +14,10 @@ hydra:
   job:
     chdir: false
   # run directories are named after the scene that runs: the family's name
-  # when a family draws it (family=crowd), else the scenario's
+  # when a family draws it (family=crowd), else the scenario's; the time
+  # stamp has microseconds, so that runs started in the same second differ
   run:
-    dir: runs/single/${now:%Y-%m-%d_%H-%M-%S}_${oc.select:family.name,${scenario.name}}_${planner.name}_s${seed}
+    dir: runs/single/${now:%Y-%m-%d_%H-%M-%S-%f}_${path_part:${oc.select:family.name,${scenario.name}}}_${path_part:${planner.name}}_s${seed}
   sweep:
-    dir: runs/multirun/${now:%Y-%m-%d_%H-%M-%S}
-    subdir: ${hydra.job.num}_${oc.select:family.name,${scenario.name}}_${planner.name}_s${seed}
+    dir: runs/multirun/${now:%Y-%m-%d_%H-%M-%S-%f}
+    subdir: ${hydra.job.num}_${path_part:${oc.select:family.name,${scenario.name}}}_${path_part:${planner.name}}_s${seed}

@@ -15,6 +15,7 @@ Forces are dimensionless "field units" (the paper gives none); the gain
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field, fields, is_dataclass
 from typing import Any, Optional
 
@@ -435,6 +436,10 @@ class RunConfig:
     # Where the run writes episode.rrd and metrics.json. None: Hydra's job
     # output directory.
     output_dir: Optional[str] = None
+    # A run directory that already holds results is refused unless this is
+    # true; then its old results are removed before the run starts (never
+    # old and new side by side).
+    overwrite: bool = False
 
 
 def to_yaml(obj: Any) -> str:
@@ -502,6 +507,38 @@ def register_configs() -> None:
     cs.store(group="family", name="base_family", node=FamilyConfig)
     for name, schema in PLANNER_SCHEMAS.items():
         cs.store(group="planner", name=f"base_{name}", node=schema)
+    if not OmegaConf.has_resolver("run_tag"):
+        OmegaConf.register_new_resolver("run_tag", run_tag)
+        OmegaConf.register_new_resolver("path_part", path_part)
+
+
+def path_part(name: Any) -> str:
+    """``name`` as one safe path component: itself when it is one, else a
+    short hash. Run directories are named through it, so that a name the run
+    then refuses (``scenario.name=../x``) cannot place Hydra's files outside."""
+    import hashlib
+
+    text = str(name)
+    if SAFE_NAME.fullmatch(text) and ".." not in text:
+        return text
+    return "name_" + hashlib.sha1(text.encode()).hexdigest()[:12]
+
+
+def run_tag(overrides: str) -> str:
+    """The path part that tells apart the runs of one sweep cell: "" when
+    the job has no overrides beyond those its path already names (Hydra's
+    ``hydra.job.override_dirname`` with them excluded), else "/" and those
+    overrides (``/gains.xi=0.5``), or a short hash of them where they would
+    not make a safe, short file name. Experiments append it to their subdir,
+    so that a sweep over a key the path leaves out cannot put two jobs in one
+    directory."""
+    import hashlib
+
+    if not overrides:
+        return ""
+    if SAFE_NAME.fullmatch(overrides) and ".." not in overrides and len(overrides) <= 96:
+        return "/" + overrides
+    return "/overrides_" + hashlib.sha1(overrides.encode()).hexdigest()[:12]
 
 
 def _check_finite(obj: Any, prefix: str) -> None:
@@ -524,6 +561,9 @@ def _check_positive(value: float | int, name: str) -> None:
 def validate_run_config(cfg: RunConfig) -> None:
     """Checks of the non-scenario groups (the scenario is checked by
     research.world.scenario.build_scenario, which also expands it)."""
+    check_path_name(cfg.log.filename, "log.filename")
+    check_path_name(cfg.scenario.name if cfg.family is None else cfg.family.name,
+                    "scenario.name" if cfg.family is None else "family.name")
     _check_finite(cfg.gains, "gains")
     _check_finite(cfg.sim, "sim")
     _check_finite(cfg.planner, "planner")
@@ -542,8 +582,41 @@ def validate_run_config(cfg: RunConfig) -> None:
         _check_positive(getattr(cfg.gains, name), f"gains.{name}")
 
 
+def unknown_keys(node: Any, path: str = "") -> list[str]:
+    """Keys of a composed config that no schema field names (a misspelled
+    ``+sim.dtt=0.01`` adds one: Hydra's ``+`` passes the struct flag)."""
+    out = []
+    if isinstance(node, DictConfig):
+        schema = OmegaConf.get_type(node)
+        names = {f.name for f in fields(schema)} if is_dataclass(schema) else None
+        for key in node.keys():
+            if names is not None and key not in names:
+                out.append(f"{path}{key}")
+            elif not OmegaConf.is_missing(node, key):
+                out.extend(unknown_keys(node[key], f"{path}{key}."))
+    elif OmegaConf.is_list(node):
+        for i, child in enumerate(node):
+            out.extend(unknown_keys(child, f"{path[:-1]}[{i}]."))
+    return out
+
+
+# A name that becomes part of a path (the run directory, the log file): one
+# path component that stays inside its directory.
+SAFE_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.+=,-]{0,127}")
+
+
+def check_path_name(value: str, key: str) -> None:
+    if not SAFE_NAME.fullmatch(value) or ".." in value:
+        raise ConfigError(f"{key} must be a file name of letters, digits and _ . + = , - (at most 128, no '..'), "
+                          f"got {value!r}")
+
+
 def to_run_config(cfg: DictConfig) -> RunConfig:
     """Turn a composed Hydra config into typed dataclasses, once."""
+    unknown = unknown_keys(cfg)
+    if unknown:
+        raise ConfigError(f"unknown config key {unknown[0]}: no schema field has that name "
+                          f"(python -m research.run --cfg job prints the composed config)")
     obj = OmegaConf.to_object(cfg)
     if not isinstance(obj, RunConfig):
         raise ConfigError(f"the composed config is a {type(obj).__name__}, not a RunConfig")

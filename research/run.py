@@ -10,6 +10,7 @@ from __future__ import annotations
 import logging
 import os
 import shlex
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -45,8 +46,8 @@ def run(cfg: RunConfig, out_dir: Path, config_yaml: str) -> dict:
     """Simulate one episode, write its log and metrics into ``out_dir``, and
     return the metrics. Nothing is written that looks like a result unless the
     episode finished: files are written under temporary names and renamed."""
-    from research.episode.metrics import episode_metrics, path_bound, write_json_atomic, write_text_atomic
-    from research.episode.simulate import check_time_step, simulate, step_count
+    from research.episode.rundir import claim
+    from research.episode.simulate import check_time_step, step_count
     from research.planners import build_planner
     from research.world.scenario import build_scenario
 
@@ -63,8 +64,15 @@ def run(cfg: RunConfig, out_dir: Path, config_yaml: str) -> dict:
     check_time_step(scenario, cfg.sim)
     warn_about(scenario)
     compile_kernels(cfg.planner.name, cfg.log.enabled)  # after the checks: bad input answers at once
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    with claim(Path(out_dir), cfg.overwrite, cfg.log.filename) as out_dir:
+        return _run_claimed(cfg, scenario_cfg, scenario, planner, out_dir, config_yaml)
+
+
+def _run_claimed(cfg: RunConfig, scenario_cfg, scenario, planner, out_dir: Path, config_yaml: str) -> dict:
+    """``run`` once the run directory is this run's alone."""
+    from research.episode.metrics import episode_metrics, path_bound, write_json_atomic, write_text_atomic
+    from research.episode.simulate import simulate
+
     rng = np.random.default_rng(cfg.seed)
     bound = path_bound(scenario)
     if bound.length is None:
@@ -253,6 +261,17 @@ def summary_line(m: dict) -> str:
     )
 
 
+def remove_if_only_hydra(out_dir: Path) -> None:
+    """Remove a run directory that holds nothing but what Hydra wrote as the
+    job started (``.hydra/``, the job's log) and the run's lock: a rejected
+    run leaves no directory that looks like a run."""
+    from research.episode.rundir import LOCK
+
+    hydra_files = {".hydra", f"{HydraConfig.get().job.name}.log", LOCK}
+    if out_dir.is_dir() and {p.name for p in out_dir.iterdir()} <= hydra_files:
+        shutil.rmtree(out_dir, ignore_errors=True)
+
+
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
 def main(cfg: DictConfig) -> None:
     out_dir = Path(cfg.output_dir) if cfg.output_dir else Path(HydraConfig.get().runtime.output_dir)
@@ -269,6 +288,10 @@ def main(cfg: DictConfig) -> None:
             # on, the progress callback and the aggregation name it)
             raise
         # bad input: one line naming the field, no traceback, nothing written
+        from research.episode.rundir import RunDirInUse
+
+        if not isinstance(err, RunDirInUse):  # that directory is another run's
+            remove_if_only_hydra(out_dir)
         print(f"error: {err}", file=sys.stderr)
         sys.exit(2)
     print(summary_line(metrics))

@@ -8,9 +8,14 @@ defaults:
   - override /hydra/sweeper: grid  # checks one job per new value up front, not every job
 
 hydra:
+  job:
+    config:
+      override_dirname:
+        # what the subdir names already; any other override gets a path part of its own
+        exclude_keys: [experiment, overwrite, planner, seed]
   sweep:
     dir: runs/paper_5_2
-    subdir: ${planner.name}/seed_${seed}
+    subdir: ${planner.name}/seed_${seed}${run_tag:${hydra.job.override_dirname}}
   sweeper:
     params:
       planner: iapf,iapf_sa,iapf_mvvo

@@ -10,11 +10,16 @@ defaults:
   - override /hydra/sweeper: grid  # checks one job per new value up front, not every job
 
 hydra:
+  job:
+    config:
+      override_dirname:
+        # what the subdir names already; any other override gets a path part of its own
+        exclude_keys: [experiment, overwrite, family, planner, seed]
   launcher:
     n_jobs: 2
   sweep:
     dir: runs/safety
-    subdir: ${family.name}/${planner.name}/seed_${seed}
+    subdir: ${family.name}/${planner.name}/seed_${seed}${run_tag:${hydra.job.override_dirname}}
   sweeper:
     params:
       family: random_clutter,crossing,crowd,traps,corridor

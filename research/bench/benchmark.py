@@ -143,9 +143,9 @@ GROWTH_SIZES = (1000, 10000)
 
 # The ORCA reference: every agent (robot and obstacles) runs ORCA with these
 # RVO2 parameters. 10 neighbours is RVO2's usual value. The 1 m neighbourhood
-# is set so that do_step on these scenes costs what the comparison quotes on
-# this machine (about 19 us at N = 100, 320 us at 1000); do_step grows
-# quickly with it (about 3x at 2 m), so the ratios below hold for this one.
+# keeps an agent's neighbours to the discs it could meet within a step or
+# two on these scenes; do_step grows quickly with it (about 3x at 2 m), so
+# the ratios below hold for this neighbourhood.
 ORCA_NEIGHBOR_DIST = 1.0  # [m]
 ORCA_MAX_NEIGHBORS = 10
 ORCA_TIME_HORIZON = 2.0  # [s]
