@@ -262,9 +262,10 @@ def summary_line(m: dict) -> str:
 
 
 def remove_if_only_hydra(out_dir: Path) -> None:
-    """Remove a run directory that holds nothing but what Hydra wrote as the
-    job started (``.hydra/``, the job's log) and the run's lock: a rejected
-    run leaves no directory that looks like a run."""
+    """Remove the job directory Hydra made for a rejected run when it holds
+    nothing but what Hydra wrote as the job started (``.hydra/``, the job's
+    log) and the run's lock: a rejected run leaves no directory that looks
+    like a run. A directory given as ``output_dir`` is the user's: kept."""
     from research.episode.rundir import LOCK
 
     hydra_files = {".hydra", f"{HydraConfig.get().job.name}.log", LOCK}
@@ -291,7 +292,7 @@ def main(cfg: DictConfig) -> None:
         from research.episode.rundir import RunDirInUse
 
         if not isinstance(err, RunDirInUse):  # that directory is another run's
-            remove_if_only_hydra(out_dir)
+            remove_if_only_hydra(Path(HydraConfig.get().runtime.output_dir))
         print(f"error: {err}", file=sys.stderr)
         sys.exit(2)
     print(summary_line(metrics))
