@@ -561,6 +561,8 @@ def _check_positive(value: float | int, name: str) -> None:
 def validate_run_config(cfg: RunConfig) -> None:
     """Checks of the non-scenario groups (the scenario is checked by
     research.world.scenario.build_scenario, which also expands it)."""
+    if not cfg.seed >= 0:
+        raise ConfigError(f"seed must be an integer >= 0 (numpy's generator takes no negative seed), got {cfg.seed}")
     check_path_name(cfg.log.filename, "log.filename")
     check_path_name(cfg.scenario.name if cfg.family is None else cfg.family.name,
                     "scenario.name" if cfg.family is None else "family.name")
@@ -617,7 +619,12 @@ def to_run_config(cfg: DictConfig) -> RunConfig:
     if unknown:
         raise ConfigError(f"unknown config key {unknown[0]}: no schema field has that name "
                           f"(python -m research.run --cfg job prints the composed config)")
-    obj = OmegaConf.to_object(cfg)
+    from omegaconf.errors import OmegaConfBaseException
+
+    try:
+        obj = OmegaConf.to_object(cfg)
+    except OmegaConfBaseException as err:  # a missing value, a value of the wrong type
+        raise ConfigError(str(err).strip().splitlines()[0]) from None
     if not isinstance(obj, RunConfig):
         raise ConfigError(f"the composed config is a {type(obj).__name__}, not a RunConfig")
     if not isinstance(obj.planner, PlannerConfig):
