@@ -51,7 +51,7 @@ import statistics
 import sys
 import time
 from collections import Counter
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, Optional
 
@@ -199,7 +199,7 @@ def episode_config(cfg: TuneRunConfig, seed: int) -> RunConfig:
     return RunConfig(**{**values, "seed": seed, "output_dir": None})
 
 
-def evaluate(cfg: TuneRunConfig, seeds: list[int], out_dir: Path) -> list[dict]:
+def evaluate(cfg: TuneRunConfig, seeds: list[int], out_dir: Path, overwrite: bool = False) -> list[dict]:
     """Run cfg's planner and gains on the scene of each seed, each episode into
     ``out_dir/seed_<s>/`` (config.yaml, metrics.json), and return one record
     per episode: seed, outcome, time_to_goal [s], straight_line_time [s],
@@ -208,7 +208,7 @@ def evaluate(cfg: TuneRunConfig, seeds: list[int], out_dir: Path) -> list[dict]:
 
     records = []
     for seed in seeds:
-        episode = episode_config(cfg, seed)
+        episode = replace(episode_config(cfg, seed), overwrite=overwrite or cfg.overwrite)
         metrics = run(episode, Path(out_dir) / f"seed_{seed}", config_yaml(episode))
         straight = straight_line_time(generate(cfg.family, seed))
         cost = episode_cost(metrics, straight, cfg.tune.failure_cost)
@@ -336,7 +336,8 @@ def report(sweep_dir: Path, cfg: TuneRunConfig | None = None) -> dict:
     for split, seeds in (("train", cfg.tune.train_seeds), ("heldout", cfg.tune.test_seeds)):
         for name, setting in (("default", cfg), ("tuned", tuned)):
             log.info("report: %s gains on the %s seeds %s", name, split, seeds)
-            records = evaluate(setting, seeds, sweep_dir / "report" / split / name)
+            # the report is made anew from the sweep each time: its episodes replace the last report's
+            records = evaluate(setting, seeds, sweep_dir / "report" / split / name, overwrite=True)
             evaluated.setdefault(split, {})[name] = {**summarise(records), "episodes_detail": records}
     reproduced = math.isclose(evaluated["train"]["tuned"]["mean_cost"], results["best_value"], rel_tol=1e-12)
     if not reproduced:

@@ -104,7 +104,7 @@ def test_ctrl_c_stops_a_parallel_sweep_and_its_workers_keeping_finished_runs(tmp
     # nothing of the interrupted episode is left but Hydra's own files: its
     # cleanup removes the partial log (also when the signal lands as the
     # file appears: tests/test_recording.py)
-    assert sorted(p.name for p in (sweep / "iapf").iterdir()) == [".hydra", "run.log"]
+    assert sorted(p.name for p in (sweep / "iapf").iterdir()) == [".hydra", ".run.lock", "run.log"]
     assert find_runs(sweep) == [sweep / "apf" / "episode.rrd"]
     assert rrd("verify", str(sweep / "apf" / "episode.rrd")).returncode == 0
 

@@ -12,7 +12,7 @@ from omegaconf import OmegaConf
 from research.sweep.grid import grid
 from tests.conftest import CONF, ROOT
 
-SWEEP = ["planner=iapf,vo_mv", "scenario=two_static,u_trap", "sim.dt=0.05", "+extra_key=1",
+SWEEP = ["planner=iapf,vo_mv", "scenario=two_static,u_trap", "sim.dt=0.05",
          "scenario.max_time=0.3", "log.enabled=false"]
 
 
