@@ -39,32 +39,32 @@ def velocity_obstacles(position, radius, centers, radii, velocities, horizon=Non
                  math.inf if horizon is None else float(horizon), float(margin))
 
 
-def entry_time(v, discs: Discs) -> float:
-    """The earliest t >= 0 [s] at which holding velocity v touches an inflated disc (inf: never)."""
-    best = math.inf
-    for c, r, u in zip(discs.centers, discs.radii, discs.velocities):
-        x0 = c - discs.position
-        w = np.asarray(v, float) - u
-        big_r = r + discs.radius + discs.margin
-        c0 = x0 @ x0 - big_r * big_r
-        a, b = w @ w, x0 @ w  # |x0 - w t|^2 = a t^2 - 2 b t + |x0|^2
-        if c0 <= 0.0:
-            # already touching: only moving deeper (towards the centre) collides
-            if b > 0.0:
-                return 0.0
-            continue
-        disc = b * b - a * c0
+def time_to_collision(samples, discs: Discs) -> np.ndarray:
+    """(M,) the earliest t >= 0 [s] at which holding each sampled velocity
+    touches an inflated disc (inf: never), solving |x0 - w t|^2 = R^2 for
+    every velocity and disc at once (x0 = c - p, w = v - u)."""
+    v = np.asarray(samples, float).reshape(-1, 2)
+    x0 = discs.centers - discs.position  # (N, 2)
+    big_r = discs.radii + discs.radius + discs.margin
+    c0 = np.sum(x0 * x0, axis=1) - big_r * big_r  # (N,) < 0: already touching
+    w = v[:, None, :] - discs.velocities[None, :, :]  # (M, N, 2)
+    a = np.sum(w * w, axis=2)  # |x0 - w t|^2 = a t^2 - 2 b t + |x0|^2
+    b = np.sum(w * x0[None, :, :], axis=2)
+    disc = b * b - a * c0[None, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
         # A ray that only grazes the disc (within GRAZE of tangency) touches
         # without overlap: not a collision. MV and TG choose velocities on a
         # cone's edge, where rounding alone decides the sign of ``disc``.
-        if a == 0.0 or disc <= GRAZE * b * b or b <= 0.0:
-            continue
-        best = min(best, (b - math.sqrt(disc)) / a)
-    return best
+        ahead = (a > 0.0) & (b > 0.0) & (disc > GRAZE * b * b)
+        t = np.where(ahead, (b - np.sqrt(np.maximum(disc, 0.0))) / a, np.inf)
+    # already touching: only moving deeper (towards the centre) collides
+    t = np.where(c0[None, :] <= 0.0, np.where(b > 0.0, 0.0, np.inf), t)
+    return t.min(axis=1) if t.shape[1] else np.full(len(v), np.inf)
 
 
-def time_to_collision(samples, discs: Discs) -> np.ndarray:
-    return np.array([entry_time(v, discs) for v in np.asarray(samples, float).reshape(-1, 2)])
+def entry_time(v, discs: Discs) -> float:
+    """``time_to_collision`` of one velocity."""
+    return float(time_to_collision([v], discs)[0])
 
 
 def in_union(samples, discs: Discs) -> np.ndarray:
