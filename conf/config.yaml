@@ -13,6 +13,10 @@ seed: 0                  # the run's np.random.Generator seed (SA is the only st
 hydra:
   job:
     chdir: false
+  # no .hydra/: Hydra writes it before the run holds its directory's lock, so
+  # two runs forced into one directory mixed it; each run records its own
+  # job (job.json) once it holds the directory
+  output_subdir: null
   # run directories are named after the scene that runs: the family's name
   # when a family draws it (family=crowd), else the scenario's; the time
   # stamp has microseconds, so that runs started in the same second differ

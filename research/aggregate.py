@@ -1,12 +1,15 @@
 """``python -m research.aggregate SWEEP_DIR [--out DIR]``: a sweep directory
 -> one table per planner and scenario family, as CSV and markdown, with plots.
 
-Every run directory under SWEEP_DIR (one that holds a ``metrics.json``, an
-``episode.rrd``, its ``.partial``, or Hydra's ``.hydra/``) is either complete
-(a readable ``metrics.json`` with every key of ``research.episode.metrics.METRIC_KEYS``)
-or not; incomplete runs are counted in their group's ``incomplete`` column and
-listed by path with the reason, never dropped silently. Failed jobs recorded
-by the progress callback (``research.sweep.progress``) are named with their error.
+Every planned job of the sweep (its ``plan.json``; without one, every run
+directory under SWEEP_DIR) is complete, incomplete, failed or never started
+(``research.sweep.progress.sweep_status``; the definition of complete is
+``research.episode.completeness``'s, the one ``research.summary`` uses).
+Only complete runs enter the rates; the others are counted in their group's
+``incomplete`` column and listed with their job number, overrides and reason,
+never dropped silently. The command exits 1 when a job is incomplete or
+never started (the tables do not describe the whole sweep), 0 when every
+job is complete or failed (failed jobs are named with their error).
 
 Per (family, planner), over the complete runs:
 - runs, and the rates of each outcome (reached = success, collision,
@@ -34,7 +37,6 @@ from __future__ import annotations
 import argparse
 import csv
 import io
-import json
 import math
 import re
 import sys
@@ -44,11 +46,11 @@ from pathlib import Path
 
 import numpy as np
 
-from research.episode.metrics import METRIC_KEYS, write_text_atomic
-from research.sweep.progress import read_progress
+from research.episode.completeness import COMPLETE, FAILED, INCOMPLETE, NEVER_STARTED, RunStatus
+from research.episode.metrics import write_text_atomic
 from research.episode.simulate import OUTCOMES
+from research.sweep.progress import sweep_status
 
-RUN_MARKERS = ("metrics.json", "episode.rrd", "episode.rrd.partial", ".hydra")
 DEFAULT_OUT = "aggregate"
 
 
@@ -59,95 +61,89 @@ def family_of(scenario: str) -> str:
 
 @dataclass(frozen=True)
 class Incomplete:
-    path: Path
+    """A job or run directory that is not complete: its ``status``
+    (incomplete, failed, never started), why, and whose it is when known."""
+
+    path: Path | None
     reason: str
     family: str | None = None
     planner: str | None = None
+    status: str = INCOMPLETE
+    num: int | None = None
+    overrides: tuple[str, ...] = ()
 
 
 @dataclass
 class Sweep:
     root: Path
     runs: list[dict] = field(default_factory=list)  # complete metrics.json contents
-    incomplete: list[Incomplete] = field(default_factory=list)
+    incomplete: list[Incomplete] = field(default_factory=list)  # every job or run that is not complete
+    planned: int | None = None  # the plan's number of jobs; None without a plan
+
+    def counts(self) -> dict[str, int]:
+        counts = {COMPLETE: len(self.runs), INCOMPLETE: 0, FAILED: 0, NEVER_STARTED: 0}
+        for i in self.incomplete:
+            counts[i.status] += 1
+        return counts
 
 
-def _job_identity(run_dir: Path) -> tuple[str | None, str | None]:
-    """(family, planner) of a run that left no metrics, from Hydra's saved
-    job config, when there is one."""
-    cfg_path = run_dir / ".hydra" / "config.yaml"
-    if not cfg_path.is_file():
-        return None, None
-    try:
-        from omegaconf import OmegaConf
-
-        cfg = OmegaConf.load(cfg_path)
-        planner = OmegaConf.select(cfg, "planner.name")
-        family = OmegaConf.select(cfg, "family.name") or OmegaConf.select(cfg, "scenario.name")
-        return (str(family) if family else None), (str(planner) if planner else None)
-    except Exception:
-        return None, None
-
-
-def _incomplete_reason(run_dir: Path) -> str:
-    if (run_dir / "episode.rrd.partial").exists():
-        return "no metrics.json: the episode was interrupted (only episode.rrd.partial)"
-    log = run_dir / "run.log"
-    if log.is_file():
-        lines = [ln for ln in log.read_text(errors="replace").splitlines() if "error" in ln.lower()]
-        if lines:
-            return f"no metrics.json: {lines[-1].strip()}"
-    return "no metrics.json: the job failed or is still running"
+def identity(status: RunStatus) -> tuple[str | None, str | None]:
+    """(family, planner) of a run: from its metrics, else its job.json, else
+    its job's ``family=``/``scenario=`` and ``planner=`` overrides."""
+    m = status.metrics or {}
+    if m.get("scenario") and m.get("planner"):
+        return family_of(str(m["scenario"])), str(m["planner"])
+    job = status.job or {}
+    if job.get("scenario") and job.get("planner"):
+        return family_of(str(job["scenario"])), str(job["planner"])
+    given = dict(o.lstrip("+").split("=", 1) for o in status.overrides if "=" in o)
+    family = given.get("family") or given.get("scenario")
+    return family, given.get("planner")
 
 
 def collect(root: Path) -> Sweep:
-    """Every run under ``root``, complete or not."""
+    """Every planned job (or run directory) under ``root``, complete or not."""
     root = Path(root)
-    sweep = Sweep(root)
-    run_dirs = set()
-    for marker in RUN_MARKERS:
-        for p in root.rglob(marker):
-            d = p.parent
-            if DEFAULT_OUT in d.relative_to(root).parts[:1] or d == root:
-                continue
-            run_dirs.add(d)
-    for d in sorted(run_dirs):
-        path = d / "metrics.json"
-        if not path.is_file():
-            fam, planner = _job_identity(d)
-            sweep.incomplete.append(Incomplete(d, _incomplete_reason(d), fam, planner))
-            continue
-        try:
-            m = json.loads(path.read_text())
-        except (OSError, json.JSONDecodeError) as err:
-            fam, planner = _job_identity(d)
-            sweep.incomplete.append(Incomplete(d, f"unreadable metrics.json: {err}", fam, planner))
-            continue
-        missing = [k for k in METRIC_KEYS if k not in m]
-        if missing:
-            sweep.incomplete.append(Incomplete(
-                d, f"metrics.json lacks {', '.join(missing)} (written by an older version?)",
-                family_of(str(m.get("scenario", ""))) or None, m.get("planner"),
-            ))
-            continue
-        m["_dir"] = d
-        sweep.runs.append(m)
-    # jobs the progress callback saw fail, whose directory says nothing more
-    _, markers = read_progress(root)
-    named = {i.path.resolve() for i in sweep.incomplete}
-    for marker in markers.values():
-        if marker["status"] == "ok":
-            continue
-        d = (root / marker.get("output_dir", "")).resolve()
-        reason = f"job #{marker['num']} failed: {marker.get('error', '?')}"
-        if d in named:
-            sweep.incomplete = [
-                Incomplete(i.path, reason, i.family, i.planner) if i.path.resolve() == d else i
-                for i in sweep.incomplete
-            ]
+    plan, statuses = sweep_status(root)
+    sweep = Sweep(root, planned=None if plan is None else len(plan))
+    for s in statuses:
+        if s.status == COMPLETE:
+            sweep.runs.append({**s.metrics, "_dir": s.path})
         else:
-            sweep.incomplete.append(Incomplete(d, f"{reason} ({marker['overrides']})", *_job_identity(d)))
+            sweep.incomplete.append(Incomplete(s.path, s.reason, *identity(s), s.status, s.num, s.overrides))
     return sweep
+
+
+def status_lines(sweep: Sweep) -> list[str]:
+    """The count of each status, then every job that is not complete, by
+    status: its directory (or job number) and overrides, and why. Printed
+    alike by research.aggregate and research.summary."""
+    c = sweep.counts()
+    of = f"of {sweep.planned} planned job(s)" if sweep.planned is not None else "run directories (no plan.json)"
+    lines = [f"{of}: {c[COMPLETE]} complete, {c[INCOMPLETE]} incomplete, {c[FAILED]} failed, "
+             f"{c[NEVER_STARTED]} never started"]
+    heads = {INCOMPLETE: "incomplete run(s), not in the rates above", FAILED: "failed job(s)",
+             NEVER_STARTED: "job(s) never started"}
+    for state, head in heads.items():
+        these = [i for i in sweep.incomplete if i.status == state]
+        if not these:
+            continue
+        lines += ["", f"{len(these)} {head}:"]
+        for i in these:
+            if i.path is not None:
+                where = f"`{i.path.relative_to(sweep.root) if i.path.is_relative_to(sweep.root) else i.path}`"
+            else:
+                where = f"job #{i.num}"
+            job = f" (job #{i.num}: {' '.join(i.overrides)})" if i.num is not None and i.path is not None else (
+                f" ({' '.join(i.overrides)})" if i.overrides else "")
+            lines.append(f"- {where}: {i.reason}{job}")
+    return lines
+
+
+def exit_code(sweep: Sweep) -> int:
+    """1 when a job is incomplete or never started, else 0."""
+    c = sweep.counts()
+    return 1 if c[INCOMPLETE] or c[NEVER_STARTED] else 0
 
 
 def _quantiles(values: list[float]) -> tuple[float, float, float]:
@@ -238,12 +234,7 @@ def to_markdown(rows: list[dict], sweep: Sweep) -> str:
     lines.append("")
     lines.append("Ratios: median [q25, q75] over the runs that reached the goal; 1 is the physical limit "
                  "(the shortest collision-free path, at max_speed).")
-    if sweep.incomplete:
-        lines.append("")
-        lines.append(f"{len(sweep.incomplete)} incomplete run(s), not in the rates above:")
-        for i in sweep.incomplete:
-            where = i.path.relative_to(sweep.root) if i.path.is_relative_to(sweep.root) else i.path
-            lines.append(f"- `{where}`: {i.reason}")
+    lines += ["", *status_lines(sweep)]
     return "\n".join(lines) + "\n"
 
 
@@ -358,14 +349,19 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     rows, sweep, out = aggregate(args.root, args.out, plots=not args.no_plots)
     if not sweep.runs and not sweep.incomplete:
-        print(f"error: no runs under {args.root} (no metrics.json, episode.rrd or .hydra/ found)", file=sys.stderr)
+        print(f"error: no runs under {args.root} (no plan.json, job.json, metrics.json or episode.rrd found)",
+              file=sys.stderr)
         return 2
-    print(f"{len(sweep.runs)} complete and {len(sweep.incomplete)} incomplete run(s) under {args.root}\n")
+    print(f"{args.root}: {status_lines(sweep)[0]}\n")
     print(to_markdown(rows, sweep))
     print("Success rate · median time ratio, per planner and family:\n")
     print(to_pivot(rows))
     print(f"written: {out / 'table.csv'}, {out / 'table.md'}, pivot.md" + (", outcomes.png, ratios.png" if not args.no_plots else ""))
-    return 0
+    code = exit_code(sweep)
+    if code:
+        print(f"error: the sweep under {args.root} is not complete (see above): its tables describe "
+              f"{len(sweep.runs)} run(s) only", file=sys.stderr)
+    return code
 
 
 if __name__ == "__main__":

@@ -5,7 +5,10 @@ Every ``metrics.json`` under BEFORE is paired with the one at the same path
 under AFTER and compared key by key: strings, integers and booleans exactly,
 floats within ``--tolerance`` (absolute or relative, whichever is looser: a
 change of floating-point order moves the last bits). Wall-clock keys
-(``step_compute_us``) are left out, as no two runs share them. Use it to show
+(``step_compute_us``) are left out, as no two runs share them, and so is the
+run's fingerprint of its files (``log_sha256`` and the rest: rerun's chunk
+ids differ between processes), which says the files are whole, not what
+they hold. Use it to show
 that a refactoring changed no result, or that a sweep reproduces a published
 one.
 
@@ -22,8 +25,11 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from research.episode.completeness import FINGERPRINT_KEYS
+
 # Measured on the machine, not computed from config and seed.
 WALL_CLOCK_KEYS = frozenset({"step_compute_us"})
+LEFT_OUT = WALL_CLOCK_KEYS | frozenset(FINGERPRINT_KEYS)
 
 
 def find_metrics(root: Path) -> dict[str, Path]:
@@ -36,7 +42,7 @@ def differences(a: Any, b: Any, tolerance: float, where: str = "") -> list[str]:
     if isinstance(a, dict) and isinstance(b, dict):
         out = []
         for key in sorted(set(a) | set(b)):
-            if key in WALL_CLOCK_KEYS:
+            if key in LEFT_OUT:
                 continue
             name = f"{where}.{key}" if where else key
             if key not in a or key not in b:
@@ -92,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
     differ = sum(1 for f in report.values() if f not in (["missing after"], ["missing before"]))
     missing = len(report) - differ
     print(f"{common} runs in both: {common - differ} agree, {differ} differ; {missing} on one side only "
-          f"(tolerance {args.tolerance:g}; {', '.join(sorted(WALL_CLOCK_KEYS))} left out)")
+          f"(tolerance {args.tolerance:g}; {', '.join(sorted(LEFT_OUT))} left out)")
     return 0 if not report else 1
 
 

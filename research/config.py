@@ -15,6 +15,7 @@ Forces are dimensionless "field units" (the paper gives none); the gain
 from __future__ import annotations
 
 import math
+import os
 import re
 from dataclasses import dataclass, field, fields, is_dataclass
 from typing import Any, Optional
@@ -82,6 +83,12 @@ class ScenarioConfig:
     # sqrt(1 - 0.25^2) = 97% of the radius, so the robot cannot slip between
     # two discs of a wall.
     wall_disc_spacing: float = 0.5
+    # [discs] the most discs a scene may hold, obstacles and wall discs
+    # together; a scene with more is refused before anything is expanded or
+    # run. 10000: what the exact optimal-path bound is measured to handle
+    # within 2 GB and a few minutes (docs/reference.md, "Limits"); its time
+    # grows about as N^2, so raise this knowing that.
+    max_discs: int = 10000
     description: str = ""
 
 
@@ -411,6 +418,11 @@ class SimConfig:
     stuck_window: float = 10.0
     stuck_progress: float = 0.05  # [m]
     max_steps: int = 1_000_000  # hard bound on max_time / dt
+    # [edges] budget of the exact shortest-path bound's tangent graph (about
+    # 0.8 GB at 1e6): past it the run has no bound (null ratios) and says so
+    # before the episode. Only scenes of thousands of discs in view of one
+    # another reach it; the default keeps a run within a laptop's memory.
+    path_bound_max_edges: int = 1_000_000
 
 
 @dataclass
@@ -558,11 +570,15 @@ def _check_positive(value: float | int, name: str) -> None:
         raise ConfigError(f"{name} must be > 0, got {value}")
 
 
+MAX_SEED = 2**63 - 1  # the log's properties store the seed as an int64
+
+
 def validate_run_config(cfg: RunConfig) -> None:
     """Checks of the non-scenario groups (the scenario is checked by
     research.world.scenario.build_scenario, which also expands it)."""
-    if not cfg.seed >= 0:
-        raise ConfigError(f"seed must be an integer >= 0 (numpy's generator takes no negative seed), got {cfg.seed}")
+    if not 0 <= cfg.seed <= MAX_SEED:
+        raise ConfigError(f"seed must be an integer from 0 to 2**63 - 1 (numpy's generator takes no negative seed, "
+                          f"the log stores it as int64), got {cfg.seed}")
     check_path_name(cfg.log.filename, "log.filename")
     check_path_name(cfg.scenario.name if cfg.family is None else cfg.family.name,
                     "scenario.name" if cfg.family is None else "family.name")
@@ -572,6 +588,7 @@ def validate_run_config(cfg: RunConfig) -> None:
     _check_positive(cfg.sim.dt, "sim.dt")
     _check_positive(cfg.sim.stuck_window, "sim.stuck_window")
     _check_positive(cfg.sim.max_steps, "sim.max_steps")
+    _check_positive(cfg.sim.path_bound_max_edges, "sim.path_bound_max_edges")
     _check_positive(cfg.log.chunk_steps, "log.chunk_steps")
     if cfg.gains.attraction not in ("eq13", "eq14"):
         raise ConfigError(f"gains.attraction must be 'eq13' or 'eq14', got {cfg.gains.attraction!r}")
@@ -624,6 +641,12 @@ def to_run_config(cfg: DictConfig) -> RunConfig:
     try:
         obj = OmegaConf.to_object(cfg)
     except OmegaConfBaseException as err:  # a missing value, a value of the wrong type
+        from omegaconf.errors import MissingMandatoryValue
+
+        if isinstance(err, MissingMandatoryValue) and getattr(err, "full_key", None):
+            group = str(err.full_key).split(".")[0]
+            raise ConfigError(f"{err.full_key} has no value: the {group} config sets none and the schema has no "
+                              f"default (an empty or incomplete {group} file?)") from None
         raise ConfigError(str(err).strip().splitlines()[0]) from None
     if not isinstance(obj, RunConfig):
         raise ConfigError(f"the composed config is a {type(obj).__name__}, not a RunConfig")
@@ -636,3 +659,93 @@ def to_run_config(cfg: DictConfig) -> RunConfig:
         )
     validate_run_config(obj)
     return obj
+
+
+# --------------------------------------------------------------------------
+# Bad input refused before the run: one line
+# --------------------------------------------------------------------------
+
+# research.run's cli sets HYDRA_FULL_ERROR=1 to receive Hydra's errors as
+# exceptions, and keeps what the user had set here, for its children too
+USER_FULL_ERROR = "RESEARCH_USER_HYDRA_FULL_ERROR"
+
+
+def full_error() -> bool:
+    """Whether the user asked for tracebacks (HYDRA_FULL_ERROR=1) instead of
+    one-line errors."""
+    return os.environ.get(USER_FULL_ERROR, os.environ.get("HYDRA_FULL_ERROR", "")) == "1"
+
+
+# OmegaConf's detail lines, which repeat what the message's first lines say
+_DETAIL = ("full_key:", "object_type=", "reference_type=")
+
+
+def one_line(err: BaseException) -> str | None:
+    """The one line a command prints for a bad input refused before its
+    task runs: a config file that is not YAML (a syntax error, a duplicate
+    key, a binary file), an override Hydra refuses (a key no schema field
+    names, a value of the wrong type, a group option that does not exist),
+    a launcher setting its plugin refuses. It names the file or the key, the
+    value and what is wrong. None for any other error (a bug: its traceback
+    stays)."""
+    import yaml
+    from hydra.errors import HydraException, OverrideParseException
+    from omegaconf.errors import ConfigAttributeError, ConfigKeyError, OmegaConfBaseException
+
+    if isinstance(err, ConfigError):
+        return str(err)
+    if isinstance(err, yaml.MarkedYAMLError):
+        mark = err.problem_mark or err.context_mark
+        where = f"{mark.name}, line {mark.line + 1}, column {mark.column + 1}" if mark else "a config file"
+        return f"{where}: not valid YAML: " + " ".join(filter(None, (err.context, err.problem)))
+    if isinstance(err, yaml.YAMLError):
+        return f"a config file is not valid YAML: {_flat(str(err))}"
+    if isinstance(err, UnicodeDecodeError):
+        return (f"{_file_being_read(err) or 'a config file'} is not text (byte {err.start}: {err.reason}); "
+                f"config files are UTF-8 YAML")
+    if isinstance(err, OverrideParseException):
+        return f"override {err.override} is not valid override syntax: {_flat(str(err))}"
+    if isinstance(err, (HydraException, OmegaConfBaseException)):
+        cause = err.__cause__
+        if isinstance(cause, (ConfigKeyError, ConfigAttributeError)) and getattr(cause, "full_key", None):
+            return (f"unknown config key {cause.full_key}: no schema field has that name "
+                    f"(python -m research.run --cfg job prints the composed config)")
+        text = _flat(str(err))
+        if isinstance(cause, OmegaConfBaseException) and _flat(str(cause)) not in text:
+            text += ": " + _flat(str(cause))
+        return text
+    return None
+
+
+def _flat(text: str) -> str:
+    """A multi-line library message as one line: list items (tab-indented)
+    joined by commas, OmegaConf's detail lines and Hydra's search path dropped."""
+    out: list[str] = []
+    listing = False
+    for line in text.splitlines():
+        item = line.strip()
+        if item.startswith("Config search path"):
+            break
+        if not item or item.startswith(_DETAIL):
+            continue
+        if line.startswith("\t") and out:
+            out[-1] += (", " if listing else " ") + item
+            listing = True
+        else:
+            out.append(item)
+            listing = False
+    return " ".join(p if p.endswith((".", ":")) or p is out[-1] else p + ";" for p in out)
+
+
+def _file_being_read(err: BaseException) -> str | None:
+    """The name of the innermost open file among the frames ``err`` passed
+    through (a decoding error does not name its file)."""
+    import io
+
+    tb, name = err.__traceback__, None
+    while tb is not None:
+        for value in tb.tb_frame.f_locals.values():
+            if isinstance(value, io.TextIOWrapper) and isinstance(getattr(value, "name", None), str):
+                name = value.name
+        tb = tb.tb_next
+    return name

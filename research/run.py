@@ -21,7 +21,7 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
-from research.config import ConfigError, RunConfig, register_configs, to_run_config, to_yaml
+from research.config import ConfigError, RunConfig, full_error, register_configs, to_run_config, to_yaml
 
 # The planners, the simulation and the metrics are imported where they are
 # used: a sweep's launching process only composes configs (its workers import
@@ -69,12 +69,31 @@ def run(cfg: RunConfig, out_dir: Path, config_yaml: str) -> dict:
 
 
 def _run_claimed(cfg: RunConfig, scenario_cfg, scenario, planner, out_dir: Path, config_yaml: str) -> dict:
-    """``run`` once the run directory is this run's alone."""
+    """``run`` once the run directory is this run's alone. It records its
+    job first (job.json: research.episode.rundir), and last, once its log has
+    been read back and agrees with the episode, metrics.json with the
+    fingerprint of the log, the config and itself
+    (research.episode.completeness): a run is complete only with all three."""
+    import hashlib
+    import time
+
+    from research.episode.completeness import fingerprint
     from research.episode.metrics import episode_metrics, path_bound, write_json_atomic, write_text_atomic
+    from research.episode.rundir import record_job
     from research.episode.simulate import simulate
 
+    job = {"num": None, "overrides": None, "sweep_dir": None, "choices": None, "planner": planner.name,
+           "scenario": scenario.name, "seed": cfg.seed, "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+           "pid": os.getpid(), "config_sha256": hashlib.sha256(config_yaml.encode()).hexdigest()}
+    if HydraConfig.initialized():
+        hydra_cfg = HydraConfig.get()
+        job["overrides"] = list(hydra_cfg.overrides.task)
+        job["choices"] = {k: v for k, v in hydra_cfg.runtime.choices.items() if not k.startswith("hydra/")}
+        if hydra_cfg.mode == RunMode.MULTIRUN:
+            job["num"], job["sweep_dir"] = int(hydra_cfg.job.num), os.path.abspath(str(hydra_cfg.sweep.dir))
+    record_job(out_dir, job)
     rng = np.random.default_rng(cfg.seed)
-    bound = path_bound(scenario)
+    bound = path_bound(scenario, cfg.sim.path_bound_max_edges)
     if bound.length is None:
         log.warning("%s: no physical-limit bound (%s); path_length_ratio and time_ratio will be null",
                     scenario.name, bound.reason)
@@ -106,8 +125,13 @@ def _run_claimed(cfg: RunConfig, scenario_cfg, scenario, planner, out_dir: Path,
     if episode.collision is not None:
         log.warning("%s/%s seed %d: %s", planner.name, scenario.name, cfg.seed, episode.collision[2])
     metrics = episode_metrics(episode, bound, scenario.max_speed)
+    log_path = out_dir / cfg.log.filename if cfg.log.enabled else None
+    if log_path is not None:
+        from research.log.status import verify_log
+
+        verify_log(log_path, metrics)  # a disk that filled under rerun's writer leaves a short log
     write_text_atomic(out_dir / "config.yaml", config_yaml)
-    write_json_atomic(out_dir / "metrics.json", metrics)
+    write_json_atomic(out_dir / "metrics.json", {**metrics, **fingerprint(log_path, config_yaml, metrics)})
     return metrics
 
 
@@ -118,10 +142,10 @@ def _run_claimed(cfg: RunConfig, scenario_cfg, scenario, planner, out_dir: Path,
 # first, says so when that takes longer than a second, and compiles them in
 # two processes at once: (this process first, a child meanwhile, this
 # process once the child is done). The MV decision is split for that:
-# "mv_pieces" here, "mv_fallback" in the child, then "mv" compiles its own
-# body and loads the rest.
+# "mv_geometry" here, "mv_wedge" and "mv_fallback" in the child (the two
+# halves take about as long), then "mv" compiles its own body and loads the rest.
 VO, PF = "velocity_obstacles", "potential_fields"
-_MV = (((VO, "mv_pieces"),), ((VO, "mv_fallback"),), ((VO, "mv"),))
+_MV = (((VO, "mv_geometry"),), ((VO, "mv_wedge"), (VO, "mv_fallback")), ((VO, "mv"),))
 KERNELS: dict[str, tuple[tuple, tuple, tuple]] = {
     "apf": ((), ((PF, "field"),), ()),
     "iapf": ((), ((PF, "field"),), ()),
@@ -135,15 +159,15 @@ KERNELS: dict[str, tuple[tuple, tuple, tuple]] = {
 LOGGED = {"iapf_mvvo": ((VO, "picture"),), "vo_mv": ((VO, "picture"),), "vo_tg": ((VO, "picture"),),
           "dwa": ((VO, "cone_edges"),)}
 # a sweep's workers do not know their jobs' planners yet: everything
-EVERYTHING = (((VO, "mv_pieces"), (VO, "tg")),
-              ((VO, "mv_fallback"), (VO, "picture"), (VO, "union"), (VO, "ttc"), (VO, "cone_edges"), (VO, "samples"),
+EVERYTHING = (((VO, "mv_geometry"), (VO, "tg")),
+              ((VO, "mv_wedge"), (VO, "mv_fallback"), (VO, "picture"), (VO, "union"), (VO, "ttc"), (VO, "cone_edges"), (VO, "samples"),
                (VO, "entry_times"), (PF, "field"), (PF, "forces")),
               ((VO, "mv"),))
 # [s] what one part takes to compile on one core, about: the message's
 # estimate (``python -m research.bench``'s compile section measures the whole)
-COMPILE_S = {"mv_pieces": 20, "mv_fallback": 6, "mv": 4, "tg": 8, "picture": 5}
+COMPILE_S = {"mv_geometry": 16, "mv_wedge": 7, "mv_fallback": 4, "mv": 4, "tg": 8, "picture": 2}
 COMPILE_S_OTHER = 1  # [s] each part not listed
-ANNOUNCE_AFTER = 1.0  # [s] a warm-up that loads from the cache is done by then
+ANNOUNCE_AFTER = 1.0  # [s] of compiling before the line: what a user notices as a pause
 
 
 def kernel_plan(planner: str | None, logging_on: bool = True) -> tuple[tuple, tuple, tuple]:
@@ -188,16 +212,20 @@ _COMPILED: dict[tuple, bool] = {}
 
 def compile_kernels(planner: str | None = None, logging_on: bool = True) -> None:
     """Call the kernels ``planner``'s episodes need (all for None) before
-    the episode: loaded from numba's cache in well under a second, or, on a
-    fresh checkout or after an edit, compiled. When that has not finished
-    within ANNOUNCE_AFTER it prints one line saying so, and a child process
-    compiles the plan's second part meanwhile. Processes that start together
-    (a sweep's workers) take turns through a lock: the first compiles, the
-    others then load its cache."""
+    the episode: loaded from numba's cache in about a second, or, on a fresh
+    checkout or after an edit, compiled. Once numba has been compiling for
+    ANNOUNCE_AFTER it prints one line saying so (numba's "numba:compile"
+    event tells a compile from a cache load, however slow the load), and a
+    child process compiles the plan's second part meanwhile. Processes that
+    start together (a sweep's workers) take turns through a lock: the first
+    compiles, the others then load its cache."""
     import fcntl
     import hashlib
     import tempfile
     import threading
+    import time
+
+    from numba.core import event
 
     plan = kernel_plan(planner, logging_on)
     if _COMPILED.get(plan) or not any(plan):
@@ -205,29 +233,45 @@ def compile_kernels(planner: str | None = None, logging_on: bool = True) -> None
     first, side, last = plan
     maths = Path(__file__).resolve().parent / "maths"
     lock = Path(tempfile.gettempdir()) / f"research-numba-{hashlib.sha1(str(maths).encode()).hexdigest()[:12]}.lock"
+    class Compiling(event.Listener):
+        """Notes that numba compiles (a cache miss), not only loads."""
+
+        seen = False
+
+        def on_start(self, ev) -> None:
+            self.seen = True
+
+        def on_end(self, ev) -> None:
+            pass
+
     child: list[subprocess.Popen] = []
-    in_first = threading.Event()
+    compiling, done, guard = Compiling(), threading.Event(), threading.Lock()
+    in_first = [True]
 
-    def announce() -> None:
-        print(f"compiling the numba kernels of {planner or 'every planner'} once (about {_estimate_s(plan)} s; "
-              f"later runs load them from the cache)", file=sys.stderr, flush=True)
-        if in_first.is_set() and side:
-            child.append(_compile_child(side))
+    def announce_when_compiling(started: float) -> None:
+        while not done.wait(0.05):
+            if compiling.seen and time.monotonic() - started >= ANNOUNCE_AFTER:
+                print(f"compiling the numba kernels of {planner or 'every planner'} once (about "
+                      f"{_estimate_s(plan)} s; later runs load them from the cache)", file=sys.stderr, flush=True)
+                with guard:
+                    if in_first[0] and side:
+                        child.append(_compile_child(side))
+                return
 
-    with open(lock, "w") as f:
+    with open(lock, "w") as f, event.install_listener("numba:compile", compiling):
         fcntl.flock(f, fcntl.LOCK_EX)
-        timer = threading.Timer(ANNOUNCE_AFTER, announce)
-        timer.daemon = True
-        in_first.set()
-        timer.start()
+        watcher = threading.Thread(target=announce_when_compiling, args=(time.monotonic(),), daemon=True)
+        watcher.start()
         try:
             compile_parts(first)
-            in_first.clear()
+            with guard:
+                in_first[0] = False
             if child:
                 child[0].wait()  # its parts are in the cache now (or, if it failed, compiled below)
             compile_parts(last + side)
         finally:
-            timer.cancel()
+            done.set()
+            watcher.join()
             for proc in child:
                 if proc.poll() is None:
                     proc.kill()
@@ -266,15 +310,19 @@ def remove_if_only_hydra(out_dir: Path) -> None:
     nothing but what Hydra wrote as the job started (``.hydra/``, the job's
     log) and the run's lock: a rejected run leaves no directory that looks
     like a run. A directory given as ``output_dir`` is the user's: kept."""
-    from research.episode.rundir import LOCK
+    from research.episode.rundir import JOB, LOCK
 
-    hydra_files = {".hydra", f"{HydraConfig.get().job.name}.log", LOCK}
+    hydra_files = {".hydra", f"{HydraConfig.get().job.name}.log", LOCK, JOB}
     if out_dir.is_dir() and {p.name for p in out_dir.iterdir()} <= hydra_files:
         shutil.rmtree(out_dir, ignore_errors=True)
 
 
+_STARTED: list[bool] = []  # main's body has started: an OSError before it is Hydra making the run directory
+
+
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
 def main(cfg: DictConfig) -> None:
+    _STARTED.append(True)
     out_dir = Path(cfg.output_dir) if cfg.output_dir else Path(HydraConfig.get().runtime.output_dir)
     # output_dir is where, not what: leave it out of the logged config so the
     # same config and seed give the same log wherever it is written
@@ -284,7 +332,7 @@ def main(cfg: DictConfig) -> None:
         typed = to_run_config(cfg)
         metrics = run(typed, out_dir, OmegaConf.to_yaml(logged, resolve=True))
     except ConfigError as err:
-        if os.environ.get("HYDRA_FULL_ERROR") == "1" or HydraConfig.get().mode == RunMode.MULTIRUN:
+        if full_error() or HydraConfig.get().mode == RunMode.MULTIRUN:
             # in a sweep, a failed job is Hydra's to record (the sweep goes
             # on, the progress callback and the aggregation name it)
             raise
@@ -295,6 +343,18 @@ def main(cfg: DictConfig) -> None:
             remove_if_only_hydra(Path(HydraConfig.get().runtime.output_dir))
         print(f"error: {err}", file=sys.stderr)
         sys.exit(2)
+    except Exception as err:
+        # the disk, not the input: a full or failing disk mid-run. The run's
+        # files are what completeness calls incomplete; say so in one line
+        from research.log.reader import LogError
+
+        written = isinstance(err, (OSError, LogError)) or "File-writer thread" in str(err)
+        if full_error() or HydraConfig.get().mode == RunMode.MULTIRUN or not written:
+            raise
+        what = getattr(err, "filename", None) or out_dir
+        print(f"error: cannot write {what}: {getattr(err, 'strerror', None) or err} "
+              f"(the run is incomplete; nothing in {out_dir} counts as a result)", file=sys.stderr)
+        sys.exit(1)
     print(summary_line(metrics))
     if typed.log.enabled:
         log = out_dir / typed.log.filename
@@ -304,5 +364,36 @@ def main(cfg: DictConfig) -> None:
     sys.stdout.flush()
 
 
+def cli() -> None:
+    """``python -m research.run``: ``main`` through ``hydra_cli``."""
+    hydra_cli(main, lambda: bool(_STARTED))
+
+
+def hydra_cli(hydra_main, started) -> None:
+    """Call a ``@hydra.main`` function with every bad input Hydra refuses
+    before the task (a config file that is not YAML, an override it rejects,
+    a launcher setting, a run directory it cannot make: ``started()`` still
+    false) as one line and exit code 2, as the task answers a bad value;
+    nothing is left behind, since Hydra makes the run directory only after
+    composing. Other errors keep their traceback."""
+    from research.config import USER_FULL_ERROR, one_line
+
+    os.environ.setdefault(USER_FULL_ERROR, os.environ.get("HYDRA_FULL_ERROR", ""))
+    os.environ["HYDRA_FULL_ERROR"] = "1"  # Hydra raises its errors instead of printing them
+    try:
+        hydra_main()
+    except Exception as err:
+        if full_error():
+            raise
+        line = one_line(err)
+        if line is None and isinstance(err, OSError) and not started() and err.filename:
+            line = (f"cannot make the run directory {err.filename}: {err.strerror} "
+                    f"(hydra.run.dir or hydra.sweep.dir names it)")
+        if line is None:
+            raise
+        print(f"error: {line}", file=sys.stderr)
+        sys.exit(2)
+
+
 if __name__ == "__main__":
-    main()
+    cli()

@@ -1,40 +1,51 @@
 """``python -m research.summary DIR``: outcome counts per planner and
-scenario (families pooled over seeds) of every run log under DIR, and every
-collision with its step and reason. Reads the .rrd logs only
-(``research.log.reader.load_runs``); broken or unfinished runs are named, not dropped
-silently.
+scenario (families pooled over seeds) of the complete runs under DIR, and
+every collision with its step and reason. Which runs are complete is
+``research.sweep.progress.sweep_status``'s, as for ``research.aggregate``:
+every planned job (plan.json) or, without a plan, every run directory is
+complete, incomplete, failed or never started, and those not complete are
+named with the reason. The table is read from the complete runs' .rrd logs
+(``research.log.reader.load_run``; a run logged without a log counts from its
+metrics.json). Exits 1, as aggregate does, when a job is incomplete or never
+started.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
-import warnings
 from collections import Counter, defaultdict
 from pathlib import Path
 
-from research.aggregate import family_of
-from research.log.reader import load_runs, metrics_from_log
+from research.aggregate import collect, exit_code, family_of, status_lines
 from research.episode.simulate import OUTCOMES
+from research.log.reader import LogError, load_run, metrics_from_log
 
 
-def summarise(root: Path) -> tuple[str, list[str], int]:
-    """The markdown table, the collision lines and the number of runs."""
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        runs = load_runs(root)
+def summarise(root: Path, sweep=None) -> tuple[str, list[str], int]:
+    """The markdown table, the collision lines followed by the status lines,
+    and the number of complete runs."""
+    sweep = sweep if sweep is not None else collect(root)
     counts: dict[tuple[str, str], Counter] = defaultdict(Counter)
-    collisions = []
-    for run in runs:
-        m = metrics_from_log(run)
-        counts[(family_of(run.scenario), run.planner)][m["outcome"]] += 1
+    collisions, problems = [], []
+    for m in sweep.runs:
+        log = m["_dir"] / "episode.rrd"
+        if not log.is_file():  # logging was off: metrics.json, which the fingerprint vouches for
+            counts[(family_of(m["scenario"]), m["planner"])][m["outcome"]] += 1
+            continue
+        try:
+            run = load_run(log)
+        except LogError as err:  # complete by its fingerprint, yet unreadable: rerun's reader changed?
+            problems.append(f"warning: {log}: {err.reason}")
+            continue
+        counts[(family_of(run.scenario), run.planner)][metrics_from_log(run)["outcome"]] += 1
         for step, text in run.collisions:
             collisions.append(f"{run.planner} on {run.scenario} (seed {run.seed}), step {step}: {text}")
     rows = ["| scenario | planner | runs | " + " | ".join(OUTCOMES) + " |", "|---|---|---|" + "---|" * len(OUTCOMES)]
     for (scenario, planner), c in sorted(counts.items()):
         rows.append(f"| {scenario} | {planner} | {sum(c.values())} | " + " | ".join(str(c[o]) for o in OUTCOMES) + " |")
-    problems = [f"warning: {w.message}" for w in caught]
-    return "\n".join(rows), collisions + problems, len(runs)
+    statuses = status_lines(sweep)[1:] if sweep.incomplete else []
+    return "\n".join(rows), collisions + problems + [ln for ln in statuses if ln], len(sweep.runs)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -44,10 +55,15 @@ def main(argv: list[str] | None = None) -> int:
     if not args.root.is_dir():
         print(f"error: {args.root} is not a directory", file=sys.stderr)
         return 2
-    table, lines, n = summarise(args.root)
-    print(f"{n} runs under {args.root}\n\n{table}\n")
+    sweep = collect(args.root)
+    table, lines, n = summarise(args.root, sweep)
+    print(f"{args.root}: {status_lines(sweep)[0]}\n\n{table}\n")
     print("\n".join(lines) if lines else "no collisions")
-    return 0
+    code = exit_code(sweep)
+    if code:
+        print(f"error: the sweep under {args.root} is not complete (see above): the table counts "
+              f"{n} run(s) only", file=sys.stderr)
+    return code
 
 
 if __name__ == "__main__":

@@ -62,7 +62,7 @@ from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf, open_dict, read_write
 
-from research.config import ConfigError, RunConfig, ScenarioConfig, register_configs, to_run_config
+from research.config import ConfigError, RunConfig, ScenarioConfig, full_error, register_configs, to_run_config
 from research.episode.metrics import write_json_atomic, write_text_atomic
 from research.run import run
 
@@ -476,15 +476,19 @@ def _or_exit(fn):
     try:
         return fn()
     except ConfigError as err:
-        if os.environ.get("HYDRA_FULL_ERROR") == "1":
+        if full_error():
             raise
         print(f"error: {err}", file=sys.stderr)
         sys.exit(2)
 
 
+_STARTED: list[bool] = []  # main's body has started (research.run.hydra_cli)
+
+
 @hydra.main(version_base="1.3", config_path=str(CONF), config_name="tune")
 def main(cfg: DictConfig) -> float:
     """One trial: the objective of cfg's gains on the training seeds."""
+    _STARTED.append(True)
     typed = _or_exit(lambda: to_tune_config(cfg))
     out_dir = Path(typed.output_dir) if typed.output_dir else Path(HydraConfig.get().runtime.output_dir)
     trial = _or_exit(lambda: run_trial(typed, out_dir))
@@ -507,7 +511,9 @@ def cli(argv: Optional[list[str]] = None) -> None:
         rep = _or_exit(lambda: report(Path(argv[1])))
         print(markdown(rep), end="")
         return
-    main()
+    from research.run import hydra_cli
+
+    hydra_cli(main, lambda: bool(_STARTED))
 
 
 if __name__ == "__main__":

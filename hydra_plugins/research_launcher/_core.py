@@ -112,8 +112,9 @@ def _worker(conn, parent_pid: int, state: tuple, warm_up: Optional[str]) -> None
 
 
 def execute_job(idx: int, overrides: Sequence[str], hydra_context, config, task_function) -> JobReturn:
-    """One job, as hydra_joblib_launcher's ``execute_job`` runs it."""
-    from hydra.core.hydra_config import HydraConfig
+    """One job, as hydra_joblib_launcher's ``execute_job`` runs it, less its
+    ``HydraConfig.set_config``: ``run_job`` sets the job's config itself
+    before it reads it, and each set is a deep copy."""
     from hydra.core.utils import run_job, setup_globals
     from omegaconf import open_dict
 
@@ -125,7 +126,6 @@ def execute_job(idx: int, overrides: Sequence[str], hydra_context, config, task_
     with open_dict(sweep_config):
         sweep_config.hydra.job.id = f"{sweep_config.hydra.job.name}_{idx}"
         sweep_config.hydra.job.num = idx
-    HydraConfig.instance().set_config(sweep_config)
     return run_job(hydra_context=hydra_context, config=sweep_config, task_function=task_function,
                    job_dir_key="hydra.sweep.dir", job_subdir_key="hydra.sweep.subdir")
 

@@ -18,6 +18,12 @@ sweep goes on as with any failed job.
 The rest is the basic sweeper's behaviour: jobs in the same order, the
 sweep's config saved as ``multirun.yaml``, batches of ``max_batch_size``
 jobs (null: one batch), a failed job raising once its batch is done.
+
+Before the first job starts it writes ``plan.json`` into the sweep dir
+(research.sweep.progress.write_plan): every job's number and overrides, so
+that ``research.aggregate`` and ``research.summary`` can name the jobs that
+never started. A job's directory is known only once its config is composed
+where it runs; each run names its job in its own ``job.json``.
 """
 
 # no ``from __future__ import annotations``: Hydra's plugin scan executes this
@@ -36,6 +42,7 @@ from hydra.types import HydraContext, TaskFunction
 from omegaconf import DictConfig, OmegaConf
 
 from research.sweep.grid import covering_jobs, grid
+from research.sweep.progress import write_plan
 
 log = logging.getLogger(__name__)
 
@@ -94,6 +101,7 @@ class GridSweeper(Sweeper):
         sweep_dir = Path(str(self.config.hydra.sweep.dir))
         sweep_dir.mkdir(parents=True, exist_ok=True)
         OmegaConf.save(self.config, sweep_dir / "multirun.yaml")
+        write_plan(sweep_dir, jobs)
 
         returns = []
         for start in range(0, len(jobs), size):

@@ -37,8 +37,9 @@ machine, and prints as markdown (and writes as JSON, atomically):
    itself, its log).
 5. ``benchmark``: ``python -m research.run -m experiment=benchmark`` as its
    file has it (800 jobs, every core) into a temporary sweep dir, once: the
-   time to its first job (the earliest mtime of a job's
-   ``.hydra/config.yaml`` minus the command's start, <= 10 s) and its wall
+   time to its first job (the earliest mtime of a job's ``job.json``, which
+   the run writes as it claims its directory, minus the command's start,
+   <= 10 s) and its wall
    time (<= 180 s). Not run with ``--quick`` (null).
 6. ``first_run``: the README's main command ``python -m research.run``
    (iapf_mvvo on two_static, logged) in a fresh copy of the tree (a git
@@ -185,6 +186,7 @@ TARGETS = {  # name: (limit, comparison); the redesign issue's, and the memory b
     "first run of a fresh clone [s]": (30.0, "<="),
     "second run [s]": (3.0, "<="),
     "first run says it compiles": (True, "=="),
+    "second run says it compiles": (False, "=="),
     "peak RSS of the long episode [MiB]": (1024.0, "<"),
 }
 
@@ -532,28 +534,27 @@ def shown_command(overrides: tuple[str, ...]) -> str:
 
 
 def job_configs(sweep_dir: Path) -> list[Path]:
-    """Every job's ``.hydra/config.yaml`` under a sweep dir (experiment=benchmark
-    nests the job dirs as family/planner/seed_N). Not the job's own
-    config.yaml beside it: research.run writes that one as the job ends."""
-    return sorted(sweep_dir.glob("**/.hydra/config.yaml"))
+    """Every job's ``job.json`` under a sweep dir (experiment=benchmark nests
+    the job dirs as family/planner/seed_N): research.run writes it as the job
+    claims its directory, config.yaml and metrics.json as it ends."""
+    return sorted(sweep_dir.glob("**/job.json"))
 
 
 def first_job_s(sweep_dir: Path, started: float) -> float:
     """[s] from ``started`` (time.time() as the command started) to the first
-    job's start: the earliest mtime of a job's .hydra/config.yaml, which
-    Hydra writes as the job starts; NaN without a job."""
+    job's start: the earliest mtime of a job's job.json, which the run writes
+    as it claims its directory; NaN without a job."""
     starts = [p.stat().st_mtime for p in job_configs(sweep_dir)]
     return min(starts) - started if starts else math.nan
 
 
 def job_times(sweep_dir: Path) -> dict:
     """From the job directories of a finished sweep: the mean wall time of a
-    job [s] (Hydra writes .hydra/config.yaml as the job starts, the run
-    writes metrics.json as it ends), the span from the first start to the
-    last end [s] and the jobs in flight on average over it (2 = two at once
-    throughout)."""
-    spans = [(p.stat().st_mtime, (p.parent.parent / "metrics.json").stat().st_mtime)
-             for p in job_configs(sweep_dir) if (p.parent.parent / "metrics.json").is_file()]
+    job [s] (the run writes job.json as it claims its directory, metrics.json
+    as it ends), the span from the first start to the last end [s] and the
+    jobs in flight on average over it (2 = two at once throughout)."""
+    spans = [(p.stat().st_mtime, (p.parent / "metrics.json").stat().st_mtime)
+             for p in job_configs(sweep_dir) if (p.parent / "metrics.json").is_file()]
     if not spans:
         return {"mean_job_s": math.nan, "jobs_in_flight": math.nan, "span_s": math.nan}
     busy = sum(end - start for start, end in spans)
@@ -715,7 +716,7 @@ def sweep_overhead(runs: list, planners: list[str], families: list[str], tmp: Pa
         "per_job_cpu_s": {str(w): v for w, v in per_job_cpu.items()},
         "in_process": job,
         # CPU per job in the one-worker sweep beyond composing its config and
-        # running it: Hydra's job set-up (.hydra/ files, logging) and the launcher
+        # running it: Hydra's job set-up (its logging) and the launcher
         "per_job_overhead_cpu_s": per_job_cpu[1] - job["compose_logged_cpu_s"] - job["run_logged_cpu_s"],
         "ideal_speedup": serial / parallel,
     }
@@ -825,13 +826,16 @@ def first_run(tmp: Path, log=print) -> dict:
             "commit": commit, "cold_s": cold["seconds"], "warm_s": warm["seconds"],
             "says_compiling": cold["says_compiling_at_s"] is not None,
             "says_compiling_at_s": cold["says_compiling_at_s"], "compiled_the_copy": compiled_the_copy,
+            "warm_says_compiling": warm["says_compiling_at_s"] is not None,
             "cache_bytes": sum(f.stat().st_size for f in cache.rglob("*") if f.is_file())}
 
 
 def first_run_targets(f: dict) -> list:
     return [target("first run of a fresh clone [s]", "python -m research.run, empty numba cache", f["cold_s"]),
             target("second run [s]", "python -m research.run, numba cache present", f["warm_s"]),
-            target("first run says it compiles", "a line with \"compiling\" on stderr", f["says_compiling"])]
+            target("first run says it compiles", "a line with \"compiling\" on stderr", f["says_compiling"]),
+            # the line is for a compile, not for a slow load of the cache
+            target("second run says it compiles", "a line with \"compiling\" on stderr", f["warm_says_compiling"])]
 
 
 # --------------------------------------------------------------------------
@@ -1056,7 +1060,7 @@ def render(result: dict) -> str:
     s = result["sweep"]
     lines += [f"## Sweep throughput: {s['jobs']} jobs, N = 1 and 2 workers", "", f"`{s['command']}`", ""]
     lines += _sweep_table(s["runs"])
-    lines += ["", "first job: from the command's start to the first job's (its .hydra/config.yaml); cores busy: CPU "
+    lines += ["", "first job: from the command's start to the first job's (its job.json); cores busy: CPU "
               "time of the sweep's processes over its wall time; job: a job's own wall time (from its files); jobs "
               "in flight: how many ran at once on average."]
     lines += ["", f"speed-up 2 vs 1 workers: {s['speedup']:.2f} (fastest of {s['repeats']} runs each: "
@@ -1145,7 +1149,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--log-repeats", type=int, default=None, help="logged episodes per planner (default 7, quick 1)")
     parser.add_argument("--sweep-seeds", type=int, default=None,
                         help=f"seeds of the throughput sweep; jobs = 8 planners (quick 2) x 5 families x seeds "
-                             "(default {SWEEP_SEEDS}, quick {QUICK_SWEEP_SEEDS})")
+                             f"(default {SWEEP_SEEDS}, quick {QUICK_SWEEP_SEEDS})")
     parser.add_argument("--sweep-repeats", type=int, default=None,
                         help=f"runs of the sweep per worker count, interleaved (default {SWEEP_REPEATS}, quick 1)")
     parser.add_argument("--joblib", action="store_true",

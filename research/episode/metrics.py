@@ -47,18 +47,22 @@ class PathBound:
     reason: str = ""
 
 
-def path_bound(scenario) -> PathBound:
+def path_bound(scenario, max_edges: int | None = None) -> PathBound:
     """The ``PathBound`` of a ``research.world.scenario.Scenario``. Static scenes'
     shortest paths are kept per process (``_shortest_path``): a sweep runs
-    the same scene once per planner, and the path takes 0.1-0.4 s among the
-    ~115 wall discs of the traps and corridor families."""
+    the same scene once per planner, and the path takes 0.01-0.8 s among the
+    ~115 wall discs of the traps and corridor families. A scene whose
+    tangent graph would pass ``max_edges`` edges (None:
+    ``research.world.optimal_path.MAX_EDGES``)
+    (memory: many discs in view of one another) gets kind "none" with that
+    reason, which ``research.run`` logs as a warning before the episode."""
     start, goal, tol = scenario.start, scenario.goal, scenario.goal_tolerance
     straight = np.vstack([start, goal])
     if scenario.n_obstacles and np.any(scenario.obstacle_velocities != 0.0):
         return PathBound(max(float(np.linalg.norm(goal - start)) - tol, 0.0), "straight_line", straight)
     inflated = scenario.obstacle_radii + scenario.robot_radius
     found = _shortest_path(*(np.ascontiguousarray(a, dtype=np.float64).tobytes()
-                             for a in (start, goal, scenario.obstacle_centers, inflated)))
+                             for a in (start, goal, scenario.obstacle_centers, inflated)), max_edges)
     if isinstance(found, str):
         return PathBound(None, "none", np.zeros((0, 2)), found)
     length, waypoints = found
@@ -66,7 +70,8 @@ def path_bound(scenario) -> PathBound:
 
 
 @functools.lru_cache(maxsize=256)
-def _shortest_path(start: bytes, goal: bytes, centers: bytes, radii: bytes) -> tuple[float, np.ndarray] | str:
+def _shortest_path(start: bytes, goal: bytes, centers: bytes, radii: bytes,
+                   max_edges: int | None = None) -> tuple[float, np.ndarray] | str:
     """``research.world.optimal_path.shortest_path`` of the arrays given by their
     float64 bytes: (length [m], waypoints (K, 2) [m]), or why there is none."""
     from research.world.optimal_path import shortest_path
@@ -75,7 +80,7 @@ def _shortest_path(start: bytes, goal: bytes, centers: bytes, radii: bytes) -> t
         return np.frombuffer(b, dtype=np.float64).reshape(*shape)
 
     try:
-        sp = shortest_path(array(start, 2), array(goal, 2), array(centers, -1, 2), array(radii, -1))
+        sp = shortest_path(array(start, 2), array(goal, 2), array(centers, -1, 2), array(radii, -1), max_edges)
     except ValueError as err:
         return str(err)
     if sp is None:

@@ -11,6 +11,14 @@ starts, so that old and new results can never sit side by side.
 The lock file stays after the run: removing it would let a process that
 opened it a moment before lock a file no longer in the directory. The kernel
 drops a ``flock`` when its holder exits, however it exits.
+
+``record_job(out_dir, job)`` writes the run's own provenance, ``job.json``
+beside the lock, atomically, as soon as the run holds the directory (Hydra's
+``.hydra/`` is turned off: Hydra writes it before the lock, so two runs
+forced into one directory mixed it). It holds the job's number in its sweep
+(null for a single run), its overrides as typed, the sweep directory, the
+group choices, the start time and the SHA-256 of the config the run will
+write (research.episode.completeness checks a run against it).
 """
 
 from __future__ import annotations
@@ -29,8 +37,9 @@ from pathlib import Path
 from research.config import ConfigError
 
 LOCK = ".run.lock"
+JOB = "job.json"
 # What a finished or interrupted run leaves: its results and their temporary
-# forms. Hydra's own files (.hydra/, the job's .log) describe the job, not a result.
+# forms. job.json and Hydra's job log describe the job, not a result.
 RESULTS = ("metrics.json", "config.yaml")
 RESULT_SUFFIXES = (".rrd", ".partial")
 
@@ -88,3 +97,20 @@ def claim(out_dir: Path, overwrite: bool = False, log_name: str = "episode.rrd")
         yield out_dir
     finally:
         os.close(fd)  # releases the lock
+
+
+def record_job(out_dir: Path, job: dict) -> None:
+    """Write ``job`` as ``out_dir/job.json``, atomically (call it holding the
+    directory: ``claim``)."""
+    from research.episode.metrics import write_json_atomic
+
+    write_json_atomic(Path(out_dir) / JOB, job)
+
+
+def read_job(run_dir: Path) -> dict | None:
+    """The run's ``job.json``; None when it has none or it is unreadable."""
+    try:
+        job = json.loads((Path(run_dir) / JOB).read_text())
+    except (OSError, ValueError):
+        return None
+    return job if isinstance(job, dict) else None

@@ -515,3 +515,21 @@ def load_runs(root: Path | str, filename: str = "episode.rrd") -> list[RunLog]:
     for partial in sorted(Path(root).rglob(filename + ".partial")):
         warnings.warn(f"skipping unfinished run {partial.parent} (only {partial.name})", stacklevel=2)
     return runs
+
+
+def read_result(path: Path | str) -> dict:
+    """The ``run/result`` of a finished log (outcome, steps, planner,
+    scenario, seed, dt) and its ``run/config`` text as ``config_yaml``,
+    without decoding the frames. Raises LogError as ``load_run`` does for a
+    file that is missing, truncated, without footer or not closed."""
+    path = Path(path)
+    _, chunks = _open(path)
+    store = _Store()
+    for chunk in chunks:
+        if chunk.is_static and chunk.entity_path.lstrip("/") in (R.RESULT, R.CONFIG):
+            store.add(chunk)
+    result = _static_values(store, R.RESULT)
+    if "outcome" not in result:
+        raise LogError(path, f"no {R.RESULT}: the run was not closed")
+    result["config_yaml"] = _static_value(store, R.CONFIG, "TextDocument:text")
+    return result

@@ -1535,8 +1535,14 @@ def reachable_velocity_samples(v_current, max_speed: float, max_accel: float, dt
     if not (n_headings >= 1 and n_speeds >= 1):
         raise ValueError(f"n_headings and n_speeds must be >= 1, got {n_headings!r}, {n_speeds!r}")
     v = _vec(v_current)
-    return _rv_samples(_make_rv(v[0], v[1], float(max_speed), float(max_accel) * float(dt)), int(n_headings),
-                       int(n_speeds))
+    return _reachable_samples(v[0], v[1], float(max_speed), float(max_accel) * float(dt), int(n_headings),
+                              int(n_speeds))
+
+
+@njit(cache=True)
+def _reachable_samples(vcx, vcy, vmax, reach, n_headings, n_speeds):
+    # compiled once into the cache: ``_make_rv`` is inlined, never compiled alone
+    return _rv_samples(_make_rv(vcx, vcy, vmax, reach), n_headings, n_speeds)
 
 
 # --------------------------------------------------------------------------
@@ -1604,26 +1610,36 @@ _WARM_RADII = np.array([0.3, 0.2, 0.2, 0.25])
 _WARM_VELOCITIES = np.array([[0.0, 0.0], [0.0, 0.0], [0.0, 0.4], [-0.3, 0.0]])
 
 
-def _warm_mv_pieces(step, c) -> None:
-    """What ``_max_velocity`` calls bar ``_fallback`` (``warm_up``'s
-    "mv_fallback"), on the warm-up scene."""
+def _warm_mv_geometry(step, c) -> None:
+    """What ``_max_velocity`` calls to build its wedges (``_setup``,
+    ``_lens_candidates``, ``_wedge_geometry``), on the warm-up scene."""
     p, g, vc, max_speed, max_accel, dt, radius, centers, radii, velocities = step
     rv, gx, gy, cd, _, _ = _setup(p, g, vc, max_speed, max_accel, dt, radius, centers, radii, velocities,
                                   c.horizon, c.margin)
     delta = _NUDGE * rv[5]
     tol = 10.0 * delta
-    lens = _lens_candidates(rv, gx, gy, delta, tol)
-    lines, ranges, circles, cranges, order, pieces, count, fixed = _wedge_geometry(rv, gx, gy, cd, c.horizon, lens,
-                                                                                  delta, tol)
-    _fastest_in_wedge(c.half_angle, -1.0, gx, gy, rv, delta, tol, fixed, lines, ranges, circles, cranges, cd, order,
-                      c.horizon, pieces, count, math.nan, np.empty((0, 8)))
+    _wedge_geometry(rv, gx, gy, cd, c.horizon, _lens_candidates(rv, gx, gy, delta, tol), delta, tol)
+
+
+def _warm_mv_wedge(c) -> None:
+    """``_fastest_in_wedge`` with arguments of the types ``_max_velocity``
+    passes (an RV row, one wedge of one line piece, no circle, one cone),
+    without building them: another process can compile it meanwhile."""
+    rv = np.array([0.5, 0.0, 1.0, 0.2, 0.0, 1.0])
+    lines, ranges = np.zeros((1, 5)), np.zeros((1, 4))
+    circles, cranges = np.zeros((0, 3)), np.zeros((0, 2))
+    pieces, count = np.zeros((1, 1, 2)), np.zeros(1, dtype=np.int64)
+    cones, order = np.zeros((1, 12)), np.zeros(1, dtype=np.int64)
+    delta = _NUDGE * rv[5]
+    _fastest_in_wedge(c.half_angle, -1.0, 1.0, 0.0, rv, delta, 10.0 * delta, np.zeros((1, 2)), lines, ranges,
+                      circles, cranges, cones, order, c.horizon, pieces, count, math.nan, np.empty((0, 8)))
 
 
 # What ``warm_up`` can call, by name: each compiles (or loads) what one
-# entry point needs. "mv_pieces" and "mv_fallback" are what "mv" calls,
-# which two processes can compile at once on a fresh checkout.
-WARM_UP_PARTS = ("mv_pieces", "mv_fallback", "mv", "tg", "union", "ttc", "picture", "cone_edges", "samples",
-                 "entry_times")
+# entry point needs. "mv_geometry", "mv_wedge" and "mv_fallback" are what "mv"
+# calls, which two processes can compile at once on a fresh checkout.
+WARM_UP_PARTS = ("mv_geometry", "mv_wedge", "mv_fallback", "mv", "tg", "union", "ttc", "picture", "cone_edges",
+                 "samples", "entry_times")
 
 
 def warm_up(parts=WARM_UP_PARTS) -> None:
@@ -1640,7 +1656,8 @@ def warm_up(parts=WARM_UP_PARTS) -> None:
     scene = (_WARM_CENTERS, _WARM_RADII, _WARM_VELOCITIES)
     step = (position, goal, velocity, max_speed, max_accel, dt, radius, *scene)
     calls = {
-        "mv_pieces": lambda: _warm_mv_pieces(step, c),
+        "mv_geometry": lambda: _warm_mv_geometry(step, c),
+        "mv_wedge": lambda: _warm_mv_wedge(c),
         # the argument types of the call in ``_max_velocity``
         # with arguments of the types ``_max_velocity`` passes: an RV row, candidates, no cones
         "mv_fallback": lambda: _fallback(np.array([max_speed, 0.5, 0.0, max_accel * dt, _RV_TOLERANCE, max_speed]),

@@ -19,6 +19,18 @@ Enable it with
 and each job's run.log):
 
     [progress] 37/800 jobs done (36 ok, 1 failed: #12 planner=orca family=crowd seed=3)
+
+As each job starts it leaves ``start_<num>.json`` (its overrides and output
+directory) beside them: a job that starts and is killed before it claims its
+directory is then known to have started.
+
+The sweep's status: ``plan.json`` (written by ``hydra/sweeper=grid`` before
+the first job starts: every job's number and overrides) names what should
+exist; ``sweep_status`` gives every planned job's status (complete,
+incomplete, failed, never started: research.episode.completeness) from the
+plan, the run directories (each run's ``job.json`` names its job) and these
+markers. Without a plan (a directory of single runs, or another sweeper's
+sweep) it classifies every run directory found.
 """
 
 from __future__ import annotations
@@ -33,6 +45,7 @@ from typing import Any
 
 from hydra.core.utils import JobReturn, JobStatus
 from hydra.experimental.callback import Callback
+from hydra.types import RunMode
 from omegaconf import DictConfig
 
 from research.sweep.grid import sweep_size
@@ -41,6 +54,10 @@ log = logging.getLogger(__name__)
 
 PROGRESS_DIR = ".progress"
 TOTAL_FILE = "total.json"
+PLAN_FILE = "plan.json"
+# the files that make a directory a run's (".hydra": sweeps from before job.json)
+RUN_MARKERS = ("job.json", "metrics.json", "config.yaml", ".run.lock", ".hydra")
+SKIPPED = ("aggregate", PROGRESS_DIR)  # not runs: the aggregation's output, the markers
 
 
 def read_progress(sweep_dir: Path) -> tuple[int | None, dict[int, dict]]:
@@ -111,17 +128,152 @@ def job_error(job_return: JobReturn) -> str:
     return "unknown"
 
 
+def write_plan(sweep_dir: Path, jobs, initial_job_idx: int = 0) -> Path:
+    """Write ``<sweep_dir>/plan.json``: every job's number and overrides, in
+    launch order, atomically."""
+    import time
+
+    sweep_dir = Path(sweep_dir)
+    sweep_dir.mkdir(parents=True, exist_ok=True)
+    plan = {"total": len(jobs), "written": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "jobs": [{"num": initial_job_idx + i, "overrides": list(o)} for i, o in enumerate(jobs)]}
+    _write_atomic(sweep_dir / PLAN_FILE, plan)
+    return sweep_dir / PLAN_FILE
+
+
+def read_plan(sweep_dir: Path) -> list[dict] | None:
+    """The planned jobs (``num``, ``overrides``) of a sweep dir; None without
+    a readable plan."""
+    try:
+        plan = json.loads((Path(sweep_dir) / PLAN_FILE).read_text())
+        return [{"num": int(j["num"]), "overrides": list(j["overrides"])} for j in plan["jobs"]]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+def read_starts(sweep_dir: Path) -> dict[int, dict]:
+    """job number -> start marker of a sweep dir."""
+    starts = {}
+    for path in (Path(sweep_dir) / PROGRESS_DIR).glob("start_*.json"):
+        try:
+            marker = json.loads(path.read_text())
+            starts[int(marker["num"])] = marker
+        except (OSError, ValueError, KeyError):
+            continue
+    return starts
+
+
+def run_dirs(root: Path, log_name: str = "episode.rrd") -> list[Path]:
+    """Every directory under ``root`` (``root`` too) holding a run's file."""
+    root = Path(root)
+    found = set()
+    for marker in (*RUN_MARKERS, log_name, f"{log_name}.partial"):
+        for p in root.rglob(marker):
+            d = p.parent.parent if p.parent.name == ".hydra" else p.parent  # .hydra/config.yaml is Hydra's
+            if not set(d.relative_to(root).parts[:1]) & set(SKIPPED):
+                found.add(d)
+    return sorted(found)
+
+
+def sweep_status(root: Path, log_name: str = "episode.rrd", decode: bool = False):
+    """(plan or None, one ``RunStatus`` per planned job in plan order, then
+    one per directory outside the plan); see the module docstring. A job the
+    progress callback saw fail is failed whatever its directory holds."""
+    import dataclasses
+
+    from research.episode.completeness import COMPLETE, FAILED, INCOMPLETE, NEVER_STARTED, RunStatus
+    from research.episode.rundir import read_job
+    from research.log.status import classify
+
+    root = Path(root).resolve()
+    plan = read_plan(root)
+    _, ends = read_progress(root)
+    starts = read_starts(root)
+    dirs = [d.resolve() for d in run_dirs(root, log_name)]
+    by_num: dict[int, list[Path]] = {}
+    for d in dirs:
+        job = read_job(d)
+        if job is not None and job.get("num") is not None:
+            by_num.setdefault(int(job["num"]), []).append(d)
+    for num, marker in [*starts.items(), *ends.items()]:
+        d = (root / marker.get("output_dir", "")).resolve()
+        if d != root and d.is_dir() and d not in by_num.setdefault(num, []) and read_job(d) is None:
+            by_num[num].append(d)
+    statuses: list = []
+    used: set[Path] = set()
+
+    def failed(num, marker, d, overrides) -> RunStatus:
+        return RunStatus(d, FAILED, f"job #{num} failed: {marker.get('error', '?')}", None,
+                         read_job(d) if d else None, num, tuple(overrides))
+
+    if plan is None:
+        for d in dirs:
+            statuses.append(classify(d, log_name, None, decode))
+        index = {s.path: i for i, s in enumerate(statuses)}
+        for num, marker in sorted(ends.items()):
+            if marker["status"] == "ok":
+                continue
+            d = (root / marker.get("output_dir", "")).resolve()
+            entry = failed(num, marker, d if d.is_dir() else None, marker.get("overrides", "").split())
+            if d in index:
+                statuses[index[d]] = entry
+            else:
+                statuses.append(entry)
+        return None, statuses
+    for entry in plan:
+        num, overrides = entry["num"], entry["overrides"]
+        found = by_num.get(num, [])
+        used.update(found)
+        end = ends.get(num)
+        if end is not None and end["status"] != "ok":
+            statuses.append(failed(num, end, found[0] if found else None, overrides))
+            continue
+        if not found:
+            if num in starts:
+                reason = f"job #{num} started (in {starts[num].get('output_dir')}) and left nothing"
+                statuses.append(RunStatus(None, INCOMPLETE, reason, None, None, num, tuple(overrides)))
+            else:
+                statuses.append(RunStatus(None, NEVER_STARTED, f"job #{num} never started", None, None, num,
+                                          tuple(overrides)))
+            continue
+        results = [classify(d, log_name, entry, decode) for d in found]
+        statuses.append(next((r for r in results if r.status == COMPLETE), results[0]))
+    planned = {e["num"] for e in plan}
+    for d in dirs:
+        if d in used:
+            continue
+        s = classify(d, log_name, None, decode)
+        job = s.job or {}
+        why = (f"job #{job['num']} is not in plan.json" if job.get("num") is not None and job["num"] not in planned
+               else "not a job of this sweep's plan.json (left by an earlier sweep or another run?)")
+        statuses.append(dataclasses.replace(s, status=INCOMPLETE, reason=why + (f"; {s.reason}" if s.reason else "")))
+    return plan, statuses
+
+
 class SweepProgress(Callback):
     """Counts finished jobs of a multirun on disk and reports after each."""
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         root = Path(str(config.hydra.sweep.dir)) / PROGRESS_DIR
         root.mkdir(parents=True, exist_ok=True)
-        for stale in [*root.glob("job_*.json"), *root.glob("failed_*.json")]:  # a rerun starts afresh
+        for stale in [*root.glob("job_*.json"), *root.glob("failed_*.json"), *root.glob("start_*.json")]:  # a rerun starts afresh
             stale.unlink()
         total = sweep_size(config)
         _write_atomic(root / TOTAL_FILE, {"total": total})
         log.info(f"[progress] 0/{total if total is not None else '?'} jobs")
+
+    def on_job_start(self, config: DictConfig, **kwargs: Any) -> None:
+        if config.hydra.mode != RunMode.MULTIRUN:
+            return
+        sweep_dir = Path(str(config.hydra.sweep.dir))
+        root = sweep_dir / PROGRESS_DIR
+        root.mkdir(parents=True, exist_ok=True)
+        num = int(config.hydra.job.num)
+        _write_atomic(root / f"start_{num}.json", {
+            "num": num,
+            "overrides": " ".join(config.hydra.overrides.task),
+            "output_dir": os.path.relpath(str(config.hydra.runtime.output_dir), sweep_dir),
+        })
 
     def on_job_end(self, config: DictConfig, job_return: JobReturn, **kwargs: Any) -> None:
         sweep_dir = Path(str(config.hydra.sweep.dir))

@@ -68,10 +68,18 @@ def wall_discs(wall: WallConfig, spacing: float) -> np.ndarray:
     """
     a = np.asarray(wall.start, dtype=float)
     b = np.asarray(wall.end, dtype=float)
-    length = float(np.linalg.norm(b - a))
-    n = max(2, math.ceil(length / (spacing * wall.radius)) + 1)
+    n = int(wall_disc_count(wall, spacing))
     s = np.linspace(0.0, 1.0, n)[:, None]
     return a + s * (b - a)
+
+
+def wall_disc_count(wall: WallConfig, spacing: float) -> float:
+    """How many discs ``wall_discs`` makes of ``wall``, counted without
+    making them: a float, which may be inf (a wall of 1e6 m at a radius of
+    1e-300 m), so that a wall too long for memory is refused, not expanded."""
+    length = float(np.hypot(*(np.asarray(wall.end, dtype=float) - np.asarray(wall.start, dtype=float))))
+    steps = length / (spacing * wall.radius)
+    return float(max(2, math.ceil(steps) + 1)) if math.isfinite(steps) else math.inf
 
 
 def _vec2(value: object, field_name: str) -> np.ndarray:
@@ -88,6 +96,33 @@ def _positive(value: float, field_name: str) -> float:
     if not math.isfinite(v) or v <= 0.0:
         raise ScenarioError(f"{field_name} must be a finite number > 0, got {value!r}")
     return v
+
+
+def check_disc_count(cfg: ScenarioConfig, spacing: float) -> None:
+    """Refuse a scene of more than ``cfg.max_discs`` discs (obstacles plus
+    wall discs), before any wall is expanded: memory and time of the
+    optimal-path bound and of each control step grow with the count."""
+    if isinstance(cfg.max_discs, bool) or not isinstance(cfg.max_discs, int) or cfg.max_discs < 1:
+        raise ScenarioError(f"scenario.max_discs must be an integer >= 1, got {cfg.max_discs!r}")
+    total = float(len(cfg.obstacles))
+    for i, wall in enumerate(cfg.walls):
+        r = _positive(wall.radius, f"scenario.walls[{i}].radius")
+        _vec2(wall.start, f"scenario.walls[{i}].start")
+        _vec2(wall.end, f"scenario.walls[{i}].end")
+        n = wall_disc_count(WallConfig(wall.start, wall.end, r), spacing)
+        total += n
+        if total > cfg.max_discs:
+            what = f"scenario.walls[{i}] alone makes {n:.4g} discs" if n > cfg.max_discs else (
+                f"with scenario.walls[{i}] the scene has {total:.4g} discs")
+            raise ScenarioError(
+                f"{what} (length / (wall_disc_spacing * radius) + 1), more than scenario.max_discs = "
+                f"{cfg.max_discs}; raise scenario.max_discs (docs/reference.md, Limits) or shorten the wall"
+            )
+    if total > cfg.max_discs:
+        raise ScenarioError(
+            f"the scene has {int(total)} obstacles, more than scenario.max_discs = {cfg.max_discs}; "
+            f"raise scenario.max_discs (docs/reference.md, Limits)"
+        )
 
 
 def build_scenario(cfg: ScenarioConfig) -> Scenario:
@@ -112,6 +147,8 @@ def build_scenario(cfg: ScenarioConfig) -> Scenario:
         raise ScenarioError(
             f"scenario.robot.start_velocity {cfg.robot.start_velocity} is faster than max_speed {max_speed}"
         )
+
+    check_disc_count(cfg, spacing)
 
     centers, radii, velocities, from_wall, groups = [], [], [], [], []
     for i, ob in enumerate(cfg.obstacles):

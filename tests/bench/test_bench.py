@@ -31,11 +31,11 @@ LOG_KEYS = {"planner", "steps", "unlogged_ms", "logged_ms", "ratio", "log_us_per
 LONG_KEYS = {"steps", "requested_steps", "obstacles", "planner", "outcome", "seconds", "peak_rss_kib",
              "peak_rss_children_kib", "rrd_bytes"}
 FIRST_RUN_KEYS = {"command", "copy", "commit", "cold_s", "warm_s", "says_compiling", "says_compiling_at_s",
-                  "compiled_the_copy", "cache_bytes"}
+                  "compiled_the_copy", "warm_says_compiling", "cache_bytes"}
 # what the fixture's report gets in place of the fresh clone's first run (tens of seconds of compiling)
 FIRST_RUN = {"command": "python -m research.run", "copy": "git worktree of HEAD", "commit": "0" * 40, "cold_s": 24.0,
              "warm_s": 2.5, "says_compiling": True, "says_compiling_at_s": 1.5, "compiled_the_copy": True,
-             "cache_bytes": 2**20}
+             "warm_says_compiling": False, "cache_bytes": 2**20}
 
 
 def positive(x) -> bool:
@@ -227,15 +227,15 @@ def _touch(path, mtime: float) -> None:
     os.utime(path, (mtime, mtime))
 
 
-def test_time_to_the_first_job_is_the_earliest_hydra_config_of_a_job(tmp_path):
-    """experiment=benchmark nests job dirs as family/planner/seed_N; Hydra
-    writes .hydra/config.yaml as a job starts, the run its own config.yaml
-    and metrics.json as it ends: only the first counts as a start."""
+def test_time_to_the_first_job_is_the_earliest_job_record_of_a_job(tmp_path):
+    """experiment=benchmark nests job dirs as family/planner/seed_N; a run
+    writes job.json as it claims its directory, its config.yaml and
+    metrics.json as it ends: only the first counts as a start."""
     started = 1_000_000.0
     _touch(tmp_path / "multirun.yaml", started + 0.5)
-    _touch(tmp_path / "crowd" / "iapf" / "seed_0" / ".hydra" / "config.yaml", started + 4.5)
+    _touch(tmp_path / "crowd" / "iapf" / "seed_0" / "job.json", started + 4.5)
     _touch(tmp_path / "crowd" / "iapf" / "seed_0" / "metrics.json", started + 5.0)
-    _touch(tmp_path / "traps" / "dwa" / "seed_1" / ".hydra" / "config.yaml", started + 2.25)
+    _touch(tmp_path / "traps" / "dwa" / "seed_1" / "job.json", started + 2.25)
     _touch(tmp_path / "traps" / "dwa" / "seed_1" / "metrics.json", started + 3.25)
     _touch(tmp_path / "traps" / "dwa" / "seed_1" / "config.yaml", started + 1.0)  # not a start
     assert first_job_s(tmp_path, started) == pytest.approx(2.25)
@@ -243,7 +243,7 @@ def test_time_to_the_first_job_is_the_earliest_hydra_config_of_a_job(tmp_path):
     times = job_times(tmp_path)
     assert times["mean_job_s"] == pytest.approx(0.75) and times["span_s"] == pytest.approx(2.75)
     assert times["jobs_in_flight"] == pytest.approx(1.5 / 2.75)
-    assert math.isnan(first_job_s(tmp_path / "crowd" / "iapf" / "seed_0" / ".hydra", started))  # no job below
+    assert math.isnan(first_job_s(tmp_path / "crowd" / "iapf" / "seed_0" / "sub", started))  # no job below
 
 
 def test_the_targets_limits_and_comparisons():
@@ -269,10 +269,10 @@ def test_the_targets_limits_and_comparisons():
     assert [(t["name"], t["kind"], t["met"]) for t in benchmark_targets(b)] == [
         ("benchmark: time to the first job [s]", "800 jobs, every core", True),
         ("benchmark: wall time [s]", "800 jobs, every core", False)]
-    f = {**FIRST_RUN, "cold_s": 31.0, "warm_s": 3.0, "says_compiling": False}
+    f = {**FIRST_RUN, "cold_s": 31.0, "warm_s": 3.0, "says_compiling": False, "warm_says_compiling": True}
     assert [(t["name"], t["value"], t["met"]) for t in first_run_targets(f)] == [
         ("first run of a fresh clone [s]", 31.0, False), ("second run [s]", 3.0, True),
-        ("first run says it compiles", False, False)]
+        ("first run says it compiles", False, False), ("second run says it compiles", True, False)]
 
 
 def test_the_first_run_command_runs_the_copys_package_with_its_own_numba_cache(tmp_path):

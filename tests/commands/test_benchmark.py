@@ -1,10 +1,10 @@
 """The benchmark pipeline: the physical-limit metrics, the sweep progress
-callback, the aggregation into tables and plots, and sweeps on a local Ray."""
+callback, the aggregation into tables and plots. (Its sweep on a local Ray:
+tests/hydra_plugins/test_ray_loopback.py.)"""
 
 import csv
 import json
 import math
-import os
 import subprocess
 import sys
 
@@ -14,6 +14,7 @@ from omegaconf import OmegaConf
 
 from research.config import ObstacleConfig
 from research.aggregate import aggregate, collect, family_of, table
+from research.episode.completeness import fingerprint
 from research.log.reader import load_run, metrics_from_log
 from research.episode.metrics import METRIC_KEYS, path_bound
 from research.sweep.progress import progress_line, read_progress, sweep_size
@@ -138,18 +139,21 @@ def sweep_dir(tmp_path):
     for planner, scenario, seed, outcome, pr, tr, c, s, us in runs:
         d = root / family_of(scenario) / planner / f"seed_{seed}"
         d.mkdir(parents=True)
-        (d / "metrics.json").write_text(json.dumps(_metrics(planner, scenario, seed, outcome, pr, tr, c, s, us)))
-    # killed mid-episode: a partial log and Hydra's job config, no metrics
+        # a run logged without a log (log.enabled=false): its config and fingerprinted metrics
+        m = _metrics(planner, scenario, seed, outcome, pr, tr, c, s, us)
+        config = f"planner: {{name: {planner}}}\nseed: {seed}\n"
+        (d / "config.yaml").write_text(config)
+        (d / "metrics.json").write_text(json.dumps({**m, **fingerprint(None, config, m)}))
+    # killed mid-episode: a partial log and the run's job record, no metrics
     d = root / "crowd" / "b" / "seed_1"
-    (d / ".hydra").mkdir(parents=True)
-    (d / ".hydra" / "config.yaml").write_text("planner: {name: b}\nfamily: {name: crowd}\n")
+    d.mkdir(parents=True)
+    (d / "job.json").write_text(json.dumps({"num": None, "planner": "b", "scenario": "crowd_1", "seed": 1}))
     (d / "episode.rrd.partial").write_bytes(b"x")
     # broken metrics
     d = root / "traps" / "a" / "seed_0"
     d.mkdir(parents=True)
     (d / "metrics.json").write_text("{not json")
-    (d / ".hydra").mkdir()
-    (d / ".hydra" / "config.yaml").write_text("planner: {name: a}\nfamily: {name: traps}\n")
+    (d / "job.json").write_text(json.dumps({"num": None, "planner": "a", "scenario": "traps_0", "seed": 0}))
     # a log with nothing to say whose it is: listed, in no group
     d = root / "stray"
     d.mkdir()
@@ -234,24 +238,6 @@ def test_benchmark_sweep_reports_progress_and_names_the_failed_job(tmp_path):
     rows, swept, _ = aggregate(sweep, plots=False)
     assert len(swept.runs) == 2 and sum(row["incomplete"] for row in rows) == 2
     assert all("failed: ConfigError: sim.dt must be > 0" in i.reason for i in swept.incomplete)
-
-
-@pytest.mark.skipif(os.environ.get("RESEARCH_SKIP_RAY") == "1", reason="RESEARCH_SKIP_RAY=1")
-def test_a_small_sweep_runs_on_a_local_ray_instance(tmp_path):
-    pytest.importorskip("hydra_plugins.hydra_ray_launcher", reason="the ray extra is not installed")
-    sweep = tmp_path / "ray"
-    env = dict(os.environ, RAY_USAGE_STATS_ENABLED="0", RAY_AUTH_MODE="disabled")
-    r = cli("research.run", "-m", "experiment=benchmark", "hydra/launcher=ray_local",
-            "hydra.launcher.ray.init.num_cpus=2", "planner=iapf,iapf_mvvo", "family=crowd", "seed=0,1",
-            f"hydra.sweep.dir={sweep}", env=env)
-    assert r.returncode == 0, r.stderr[-3000:]
-    assert "Ray Launcher is launching 4 jobs" in r.stdout + r.stderr
-    rows, swept, _ = aggregate(sweep, plots=False)
-    assert len(swept.runs) == 4 and not swept.incomplete
-    # each Ray job wrote a complete, readable log whose metrics equal metrics.json
-    for m in swept.runs:
-        from_log = metrics_from_log(load_run(m["_dir"] / "episode.rrd"))
-        assert from_log["outcome"] == m["outcome"] and from_log["path_length"] == m["path_length"]
 
 
 @pytest.mark.parametrize("family", ["random_clutter", "traps", "corridor"])

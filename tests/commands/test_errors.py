@@ -30,18 +30,39 @@ CASES = [
 ]
 
 
+def run_cli(monkeypatch, capsys, args: list[str]) -> tuple[int, str]:
+    """``python -m research.run ARGS`` in this process: (exit code, stderr)."""
+    import research.run as rr
+
+    from research.config import USER_FULL_ERROR
+
+    # set, so that the test undoes what cli sets in os.environ
+    monkeypatch.setenv("HYDRA_FULL_ERROR", "0")
+    monkeypatch.setenv(USER_FULL_ERROR, "0")
+    monkeypatch.setattr(rr, "_STARTED", [])
+    # --config-path: imported, not run as __main__, main finds conf/ as a module otherwise
+    monkeypatch.setattr(sys, "argv", ["research/run.py", "--config-path", str(ROOT / "conf"), *args])
+    with pytest.raises(SystemExit) as exit_:
+        rr.cli()
+    return exit_.value.code, capsys.readouterr().err
+
+
+def assert_one_line(code: int, err: str, needles: list[str]) -> None:
+    lines = err.strip().splitlines()
+    assert code == 2, err
+    assert len(lines) == 1 and lines[0].startswith("error: "), err
+    assert all(n in lines[0] for n in needles), err
+
+
 @pytest.mark.parametrize("overrides,needle", CASES)
-def test_bad_input_gives_one_clear_line_and_no_result(tmp_path, overrides, needle):
-    env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
-    res = subprocess.run(
-        [sys.executable, "-m", "research.run", *overrides, f"output_dir={tmp_path}"],
-        cwd=ROOT, capture_output=True, text=True, env=env,
-    )
-    assert res.returncode == 2, res.stderr
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: ") and needle in lines[0], res.stderr
-    assert "Traceback" not in res.stderr
-    assert not (tmp_path / "metrics.json").exists() and not (tmp_path / "episode.rrd").exists()
+def test_bad_input_gives_one_clear_line_and_no_result(tmp_path, monkeypatch, capsys, overrides, needle):
+    out = tmp_path / "out"
+    code, err = run_cli(monkeypatch, capsys, [*overrides, f"output_dir={out}", f"hydra.run.dir={tmp_path / 'job'}"])
+    assert_one_line(code, err, [needle])
+    assert "Traceback" not in err
+    # neither the run's results nor Hydra's job directory are left
+    assert not (out / "metrics.json").exists() and not (out / "episode.rrd").exists()
+    assert not (tmp_path / "job").exists()
 
 
 def test_full_error_env_shows_the_traceback(tmp_path):
@@ -74,3 +95,94 @@ def test_obstacles_faster_than_the_robot_are_allowed_with_a_warning(tmp_path):
     out = res.stdout + res.stderr
     assert "faster than the robot" in out and "VO safety is not guaranteed" in out
     assert (tmp_path / "metrics.json").exists()
+
+
+# --------------------------------------------------------------------------
+# What Hydra refuses before the run (research.run.cli): one line, exit 2
+# --------------------------------------------------------------------------
+
+# scenario files a user may give with --config-dir, and what the line names
+BAD_FILES = {
+    "syntax": ("name: x\nobstacles: [\n", ["syntax.yaml", "line 3", "not valid YAML"]),
+    "duplicate": ("name: a\nname: b\n", ["duplicate.yaml", "line 2", "duplicate key name"]),
+    "binary": (b"\x7fELF\x02\x01\x01\x00\xd0\xcf\x11\xe0", ["binary.yaml", "is not text"]),
+    "empty": ("", ["scenario.name has no value"]),
+    "norobot": ("name: norobot\nobstacles: []\ngoal: {position: [1.0, 1.0]}\n", ["scenario.robot.start has no value"]),
+}
+
+HYDRA_CASES = [
+    (["sim.dtt=0.01"], ["unknown config key sim.dtt"]),
+    (["+planner.vo.horizn=2"], ["unknown config key planner.vo.horizn"]),
+    (["seed=abc"], ["seed=abc", "could not be converted to Integer"]),
+    (["seed=99999999999999999999"], ["seed must be an integer from 0 to 2**63 - 1", "99999999999999999999"]),
+    (["gains.xi=[1,2"], ["gains.xi=[1,2", "no viable alternative"]),
+    (["scenario=nope"], ["Could not find 'scenario/nope'", "two_static"]),
+    (["-m", "hydra/launcher=local", "hydra.launcher.n_jobs=0", "planner=apf,iapf"], ["hydra.launcher.n_jobs", "got 0"]),
+    (["-m", "hydra/launcher=local", "hydra.launcher.jobs_per_worker=-3", "planner=apf,iapf"],
+     ["hydra.launcher.jobs_per_worker", "-3"]),
+]
+
+
+@pytest.mark.parametrize("name", sorted(BAD_FILES))
+def test_a_bad_scenario_file_is_one_line_naming_it(tmp_path, monkeypatch, capsys, name):
+    text, needles = BAD_FILES[name]
+    (tmp_path / "conf" / "scenario").mkdir(parents=True)
+    path = tmp_path / "conf" / "scenario" / f"{name}.yaml"
+    path.write_bytes(text if isinstance(text, bytes) else text.encode())
+    run_dir = tmp_path / "run"
+    code, err = run_cli(monkeypatch, capsys, ["--config-dir", str(tmp_path / "conf"), f"scenario={name}",
+                                              f"hydra.run.dir={run_dir}"])
+    assert_one_line(code, err, needles)
+    assert not run_dir.exists()
+
+
+@pytest.mark.parametrize("overrides,needles", HYDRA_CASES, ids=lambda v: " ".join(v) if isinstance(v, list) else "")
+def test_an_override_hydra_refuses_is_one_line(tmp_path, monkeypatch, capsys, overrides, needles):
+    code, err = run_cli(monkeypatch, capsys, [*overrides, f"hydra.run.dir={tmp_path / 'run'}",
+                                              f"hydra.sweep.dir={tmp_path / 'sweep'}"])
+    assert_one_line(code, err, needles)
+    assert not any(tmp_path.iterdir()), list(tmp_path.iterdir())
+
+
+def test_a_run_directory_that_cannot_be_made_is_one_line(tmp_path, monkeypatch, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("a file where the run directory's parent should be")
+    code, err = run_cli(monkeypatch, capsys, [f"hydra.run.dir={blocker}/run"])
+    assert_one_line(code, err, ["cannot make the run directory", str(blocker), "hydra.run.dir"])
+    long_dir = tmp_path / ("x" * 300)
+    code, err = run_cli(monkeypatch, capsys, [f"hydra.run.dir={long_dir}"])
+    assert_one_line(code, err, ["cannot make the run directory", "File name too long"])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
+
+
+def test_one_line_joins_a_library_message_and_leaves_other_errors_alone():
+    from hydra.errors import MissingConfigException
+
+    from research.config import ConfigError, one_line
+
+    err = MissingConfigException("In 'config': Could not find 'planner/x'\n\nAvailable options in 'planner':\n"
+                                 "\tapf\n\tiapf\nConfig search path:\n\tprovider=hydra, path=pkg://hydra.conf")
+    assert one_line(err) == "In 'config': Could not find 'planner/x'; Available options in 'planner': apf, iapf"
+    assert one_line(ConfigError("sim.dt must be > 0, got 0")) == "sim.dt must be > 0, got 0"
+    assert one_line(ZeroDivisionError("a bug")) is None and one_line(KeyError("x")) is None
+
+
+def test_a_full_disk_mid_run_is_one_line_and_exit_1(tmp_path, monkeypatch, capsys):
+    """The input was fine, the disk was not: exit 1 (2 is bad input), one
+    line naming the file and the error, and the run is left incomplete."""
+    import errno
+
+    real = os.replace
+
+    def full(src, dst, *args, **kwargs):
+        if os.path.basename(dst) == "metrics.json":
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(src))
+        return real(src, dst, *args, **kwargs)
+
+    monkeypatch.setattr(os, "replace", full)
+    out = tmp_path / "out"
+    code, err = run_cli(monkeypatch, capsys, ["planner=iapf", f"output_dir={out}", f"hydra.run.dir={tmp_path / 'job'}"])
+    lines = err.strip().splitlines()
+    assert code == 1 and len(lines) == 1 and lines[0].startswith("error: cannot write "), err
+    assert "No space left on device" in lines[0] and "incomplete" in lines[0]
+    assert not (out / "metrics.json").exists()

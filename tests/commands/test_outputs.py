@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from research.episode.completeness import FINGERPRINT_KEYS
 from research.log.reader import LogError, find_runs, load_run, metrics_from_log
 from tests.conftest import ROOT, alive_in_group, interrupt, start_as_in_a_terminal, wait_for
 
@@ -29,6 +30,10 @@ def rrd(*args):
 def metrics_without_wall_clock(path: Path) -> dict:
     m = json.loads(path.read_text())
     m.pop("step_compute_us")
+    # the fingerprint of the log's bytes (rerun's chunk ids differ between
+    # processes) and of the metrics (with step_compute_us)
+    for key in ("log_bytes", "log_sha256", "metrics_sha256"):
+        m.pop(key)
     return m
 
 
@@ -76,7 +81,10 @@ def test_a_killed_job_leaves_the_other_runs_of_its_sweep_intact(tmp_path):
     assert rrd("verify", str(done)).returncode == 0
     run = load_run(done)
     assert run.outcome == "collision"
-    assert metrics_from_log(run) | {"step_compute_us": None} == json.loads((sweep / "apf" / "metrics.json").read_text()) | {"step_compute_us": None}
+    written = json.loads((sweep / "apf" / "metrics.json").read_text())
+    for key in FINGERPRINT_KEYS:  # metrics.json's fingerprint of the run's files, not a metric
+        written.pop(key)
+    assert metrics_from_log(run) | {"step_compute_us": None} == written | {"step_compute_us": None}
     assert not (sweep / "iapf" / "episode.rrd").exists() and not (sweep / "iapf" / "metrics.json").exists()
     assert find_runs(sweep) == [done]
 
@@ -101,10 +109,10 @@ def test_ctrl_c_stops_a_parallel_sweep_and_its_workers_keeping_finished_runs(tmp
     assert proc.returncode != 0
     # no process of the sweep is left (its workers were in its process group)
     assert wait_for(lambda: not alive_in_group(proc.pid), timeout=10)
-    # nothing of the interrupted episode is left but Hydra's own files: its
-    # cleanup removes the partial log (also when the signal lands as the
-    # file appears: tests/test_recording.py)
-    assert sorted(p.name for p in (sweep / "iapf").iterdir()) == [".hydra", ".run.lock", "run.log"]
+    # nothing of the interrupted episode is left but its lock, its job and
+    # Hydra's job log: its cleanup removes the partial log (also when the
+    # signal lands as the file appears: tests/test_recording.py)
+    assert sorted(p.name for p in (sweep / "iapf").iterdir()) == [".run.lock", "job.json", "run.log"]
     assert find_runs(sweep) == [sweep / "apf" / "episode.rrd"]
     assert rrd("verify", str(sweep / "apf" / "episode.rrd")).returncode == 0
 
@@ -141,9 +149,10 @@ def test_parallel_launchers_give_the_same_runs_as_the_basic_launcher(tmp_path, l
         x, y = tmp_path / "basic" / f"s{seed}", tmp_path / "parallel" / f"s{seed}"
         assert metrics_without_wall_clock(x / "metrics.json") == metrics_without_wall_clock(y / "metrics.json")
         assert rrd("compare", str(x / "episode.rrd"), str(y / "episode.rrd")).returncode == 0
-        # the job's own record of its config is Hydra's, whichever launcher ran it
-        for name in ("config.yaml", "overrides.yaml"):
-            assert (x / ".hydra" / name).read_text() == (y / ".hydra" / name).read_text()
+        # the job's record of its config and overrides is the same, whichever launcher ran it
+        assert (x / "config.yaml").read_text() == (y / "config.yaml").read_text()
+        jx, jy = (json.loads((d / "job.json").read_text()) for d in (x, y))
+        assert (jx["num"], jx["overrides"], jx["config_sha256"]) == (jy["num"], jy["overrides"], jy["config_sha256"])
     # two seeds, two different recordings (unique recording ids)
     ids = {load_run(p).recording_id for p in find_runs(tmp_path / "parallel")}
     assert len(ids) == 2

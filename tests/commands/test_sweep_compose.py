@@ -1,8 +1,10 @@
 """A sweep's jobs, run by research's launcher and sweeper (each worker
 composes its own jobs' configs), get the configs Hydra's own compose API
 gives for the same overrides: compared key for key, for group choices,
-plain values, added keys and a group that sets other groups."""
+plain values, added keys and a group that sets other groups; each run
+records its job (job.json) and the sweep its plan (plan.json)."""
 
+import json
 import subprocess
 import sys
 
@@ -16,10 +18,6 @@ SWEEP = ["planner=iapf,vo_mv", "scenario=two_static,u_trap", "sim.dt=0.05",
          "scenario.max_time=0.3", "log.enabled=false"]
 
 
-def plain(value):
-    return OmegaConf.to_container(value, resolve=False) if OmegaConf.is_config(value) else value
-
-
 def test_the_jobs_configs_are_hydras(tmp_path):
     sweep = tmp_path / "sweep"
     hydra_overrides = ["hydra/launcher=local", "hydra/sweeper=grid", "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={sweep}"]
@@ -27,24 +25,28 @@ def test_the_jobs_configs_are_hydras(tmp_path):
                        cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr[-3000:]
     assert "on 2 worker processes" in r.stdout + r.stderr
+    # each run names its job (job.json) and writes the config it ran (config.yaml)
     jobs = {}
-    for hydra_yaml in sweep.glob("*/.hydra/hydra.yaml"):
-        ran = OmegaConf.load(hydra_yaml).hydra
-        jobs[ran.job.num] = (hydra_yaml.parent.parent, ran)
+    for job_json in sweep.glob("*/job.json"):
+        job = json.loads(job_json.read_text())
+        jobs[job["num"]] = (job_json.parent, job)
     expected = grid(SWEEP)
     assert sorted(jobs) == list(range(len(expected)))
+    plan = json.loads((sweep / "plan.json").read_text())["jobs"]
+    assert [j["overrides"] for j in plan] == expected  # the plan, written before the first job, is the sweep
     with initialize_config_dir(version_base="1.3", config_dir=str(CONF)):
         for num, overrides in enumerate(expected):
             job_dir, ran = jobs[num]
-            assert list(ran.overrides.task) == overrides  # job i is the sweep's job i
+            assert ran["overrides"] == overrides  # job i is the sweep's job i
             # the sweep's hydra overrides, as -m leaves them, then the job's
             theirs = compose(config_name="config", overrides=[*hydra_overrides, "hydra.mode=MULTIRUN", *overrides],
                              return_hydra_config=True)
+            assert ran["choices"] == {k: v for k, v in theirs.hydra.runtime.choices.items()
+                                      if not k.startswith("hydra/")}
             task = OmegaConf.to_container(theirs, resolve=False)
             task.pop("hydra")
-            assert OmegaConf.to_container(OmegaConf.load(job_dir / ".hydra" / "config.yaml"), resolve=False) == task
-            for key in ("runtime.choices", "overrides", "job.override_dirname", "sweep", "launcher",
-                        "sweeper", "job_logging", "callbacks"):
-                assert plain(OmegaConf.select(ran, key)) == plain(OmegaConf.select(theirs.hydra, key)), key
+            task["output_dir"] = None  # the run logs where it ran as null
+            written = OmegaConf.to_container(OmegaConf.load(job_dir / "config.yaml"), resolve=False)
+            assert written == OmegaConf.to_container(OmegaConf.create(task), resolve=True)
     # and the comparison can tell jobs apart
-    assert jobs[0][1].runtime.choices.planner != jobs[len(expected) - 1][1].runtime.choices.planner
+    assert jobs[0][1]["choices"]["planner"] != jobs[len(expected) - 1][1]["choices"]["planner"]

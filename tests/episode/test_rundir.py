@@ -80,8 +80,8 @@ def test_the_run_tag_is_a_safe_path_part():
     ("log.filename=../escape.rrd", "log.filename must be a file name"),
     ("log.filename=sub/episode.rrd", "log.filename must be a file name"),
     ("scenario.name=../../evil", "scenario.name must be a file name"),
-    ("seed=-1", "seed must be an integer >= 0"),
-    ("scenario.robot=???", "missing mandatory value: robot"),
+    ("seed=-1", "seed must be an integer from 0 to 2**63 - 1"),
+    ("scenario.robot=???", "scenario.robot has no value"),
 ])
 def test_bad_input_gets_one_line_exit_2_and_leaves_no_run_directory(tmp_path, override, needle):
     res = cli(*QUICK, override, cwd=tmp_path)

@@ -249,21 +249,30 @@ def test_every_planner_has_a_kernel_plan_of_parts_that_exist():
     assert all(pair in everything for plan in plans for parts in plan for pair in parts)
 
 
-def test_the_compile_message_appears_only_when_the_warm_up_is_slow(monkeypatch, capsys):
-    """One line when the kernels take longer than ANNOUNCE_AFTER (a fresh
-    cache), nothing when they load at once; the child that shares the work
-    is started only then."""
+def test_the_compile_message_appears_only_when_numba_compiles_for_long(monkeypatch, capsys):
+    """One line when numba has been compiling for ANNOUNCE_AFTER (a fresh
+    cache), nothing when the kernels load at once or load slowly (no
+    "numba:compile" event); the child that shares the work is started only
+    with the line."""
+    from numba.core import event
+
     import research.run as rr
+
+    def compiling(seconds: float) -> None:
+        event.start_event("numba:compile", data={})  # what numba's dispatcher broadcasts on a cache miss
+        time.sleep(seconds)
+        event.end_event("numba:compile", data={})
 
     started = []
     monkeypatch.setattr(rr, "ANNOUNCE_AFTER", 0.05)
     monkeypatch.setattr(rr, "_compile_child", lambda parts: started.append(parts) or subprocess.Popen(["true"]))
-    monkeypatch.setattr(rr, "compile_parts", lambda parts: None)
+    for slow_load in (lambda parts: None, lambda parts: time.sleep(0.3)):
+        monkeypatch.setattr(rr, "_COMPILED", {})
+        monkeypatch.setattr(rr, "compile_parts", slow_load)
+        rr.compile_kernels("iapf_mvvo", True)
+        assert capsys.readouterr().err == "" and started == []
     monkeypatch.setattr(rr, "_COMPILED", {})
-    rr.compile_kernels("iapf_mvvo", True)
-    assert capsys.readouterr().err == "" and started == []
-    monkeypatch.setattr(rr, "_COMPILED", {})
-    monkeypatch.setattr(rr, "compile_parts", lambda parts: time.sleep(0.3) if parts and parts[0][1] == "mv_pieces" else None)
+    monkeypatch.setattr(rr, "compile_parts", lambda parts: compiling(0.3) if parts and parts[0][1] == "mv_geometry" else None)
     rr.compile_kernels("iapf_mvvo", True)
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "compiling the numba kernels of iapf_mvvo once" in err

@@ -119,6 +119,21 @@ def test_a_wall_across_the_line_is_passed_round_its_end_disc(half, radius):
     assert clearance >= -1e-9
 
 
+@pytest.mark.parametrize("length, radius", [(4.0, 0.1), (30.0, 0.3)])
+def test_a_path_along_a_wall_side_keeps_its_exact_length(length, radius):
+    # Start and goal on the wall's own line, 1 m beyond its ends: the way is
+    # a tangent, an arc of asin(r) to the top of the end disc, the wall's
+    # side (every bitangent along it touches the discs in between, and the
+    # graph keeps only those of neighbours), and the same at the other end.
+    centers, radii = chain((0.0, 0.0), (length, 0.0), radius)
+    path = shortest_path((-1.0, 0.0), (length + 1.0, 0.0), centers, radii)
+    expected = 2 * math.sqrt(1.0 - radius**2) + 2 * radius * math.asin(radius) + length
+    assert path.length == pytest.approx(expected, abs=1e-9)
+    traced, clearance = trace(path, centers, radii)
+    assert traced == pytest.approx(path.length, abs=1e-9)
+    assert clearance >= -1e-9
+
+
 def test_a_door_is_open_down_to_exactly_the_inflated_radius():
     # Two walls of inflated radius 0.3 leave a door of half-width half_gap
     # on the line y = 0: touching both jambs is allowed, a micrometre less is
