@@ -17,6 +17,11 @@ hydra:
   # two runs forced into one directory mixed it; each run records its own
   # job (job.json) once it holds the directory
   output_subdir: null
+  # every sweep: a progress line after each job, and the markers and plan
+  # that research.aggregate and research.summary read (research/sweep/progress.py)
+  callbacks:
+    progress:
+      _target_: research.sweep.progress.SweepProgress
   # run directories are named after the scene that runs: the family's name
   # when a family draws it (family=crowd), else the scenario's; the time
   # stamp has microseconds, so that runs started in the same second differ

@@ -233,39 +233,47 @@ def compile_kernels(planner: str | None = None, logging_on: bool = True) -> None
     first, side, last = plan
     maths = Path(__file__).resolve().parent / "maths"
     lock = Path(tempfile.gettempdir()) / f"research-numba-{hashlib.sha1(str(maths).encode()).hexdigest()[:12]}.lock"
-    class Compiling(event.Listener):
-        """Notes that numba compiles (a cache miss), not only loads."""
+    child: list[subprocess.Popen] = []
+    done, guard = threading.Event(), threading.Lock()
+    state = {"compiling": False, "announced": False, "in_first": True, "started": time.monotonic()}
 
-        seen = False
+    def announce() -> None:
+        """The line and the child, once numba has compiled for ANNOUNCE_AFTER."""
+        with guard:
+            if state["announced"] or not state["compiling"] or time.monotonic() - state["started"] < ANNOUNCE_AFTER:
+                return
+            state["announced"] = True
+            print(f"compiling the numba kernels of {planner or 'every planner'} once (about "
+                  f"{_estimate_s(plan)} s; later runs load them from the cache)", file=sys.stderr, flush=True)
+            if state["in_first"] and side:
+                child.append(_compile_child(side))
+
+    class Compiling(event.Listener):
+        """numba compiles (a cache miss), not only loads: called in the
+        compiling thread at each function's compile, which a thread waiting
+        for the GIL behind the compiler could not be."""
 
         def on_start(self, ev) -> None:
-            self.seen = True
+            state["compiling"] = True
+            announce()
 
         def on_end(self, ev) -> None:
-            pass
+            announce()
 
-    child: list[subprocess.Popen] = []
-    compiling, done, guard = Compiling(), threading.Event(), threading.Lock()
-    in_first = [True]
+    def watch() -> None:  # for a single compile longer than ANNOUNCE_AFTER
+        while not done.wait(0.05) and not state["announced"]:
+            announce()
 
-    def announce_when_compiling(started: float) -> None:
-        while not done.wait(0.05):
-            if compiling.seen and time.monotonic() - started >= ANNOUNCE_AFTER:
-                print(f"compiling the numba kernels of {planner or 'every planner'} once (about "
-                      f"{_estimate_s(plan)} s; later runs load them from the cache)", file=sys.stderr, flush=True)
-                with guard:
-                    if in_first[0] and side:
-                        child.append(_compile_child(side))
-                return
-
+    compiling = Compiling()
     with open(lock, "w") as f, event.install_listener("numba:compile", compiling):
         fcntl.flock(f, fcntl.LOCK_EX)
-        watcher = threading.Thread(target=announce_when_compiling, args=(time.monotonic(),), daemon=True)
+        state["started"] = time.monotonic()  # from the lock on: waiting for another process is not compiling
+        watcher = threading.Thread(target=watch, daemon=True)
         watcher.start()
         try:
             compile_parts(first)
             with guard:
-                in_first[0] = False
+                state["in_first"] = False
             if child:
                 child[0].wait()  # its parts are in the cache now (or, if it failed, compiled below)
             compile_parts(last + side)

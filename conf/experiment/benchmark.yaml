@@ -18,9 +18,6 @@ hydra:
       override_dirname:
         # what the subdir names already; any other override gets a path part of its own
         exclude_keys: [experiment, overwrite, family, planner, seed]
-  callbacks:
-    progress:
-      _target_: research.sweep.progress.SweepProgress
   sweep:
     dir: runs/benchmark
     subdir: ${family.name}/${planner.name}/seed_${seed}${run_tag:${hydra.job.override_dirname}}

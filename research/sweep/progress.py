@@ -4,19 +4,19 @@ Hydra calls ``on_job_end`` in whatever process ran the job (the main process
 for the basic launcher, a joblib worker, a Ray worker), so the callback keeps
 its count on disk, not in memory: every finished job leaves a marker file in
 ``<sweep dir>/.progress/``, and the line it prints counts the markers. The
-total is worked out once, in the main process, from the sweep's overrides
-(``on_multirun_start``). The markers also tell, after the fact, which jobs
-failed (``python -m research.aggregate`` names them).
+total is worked out from the sweep's overrides as its first job starts
+(nothing is written before: Hydra may still refuse the sweep's launcher).
+The markers also tell, after the fact, which jobs failed
+(``python -m research.aggregate`` names them).
 
-Enable it with
+conf/config.yaml enables it for every sweep of ``python -m research.run``:
 
     hydra:
       callbacks:
         progress:
           _target_: research.sweep.progress.SweepProgress
 
-(``experiment=benchmark`` does). The lines go to Hydra's log (the console,
-and each job's run.log):
+The lines go to Hydra's log (the console, and each job's run.log):
 
     [progress] 37/800 jobs done (36 ok, 1 failed: #12 planner=orca family=crowd seed=3)
 
@@ -24,13 +24,16 @@ As each job starts it leaves ``start_<num>.json`` (its overrides and output
 directory) beside them: a job that starts and is killed before it claims its
 directory is then known to have started.
 
-The sweep's status: ``plan.json`` (written by ``hydra/sweeper=grid`` before
-the first job starts: every job's number and overrides) names what should
-exist; ``sweep_status`` gives every planned job's status (complete,
+The sweep's status: ``plan.json`` (every job's number and overrides,
+written before any job's task runs: by ``hydra/sweeper=grid``, which the
+experiments use, as it launches, or here as the first job starts for
+Hydra's basic sweeper, whose jobs are the same grid, ``research.sweep.grid``)
+names what should exist; ``sweep_status`` gives every planned job's status (complete,
 incomplete, failed, never started: research.episode.completeness) from the
 plan, the run directories (each run's ``job.json`` names its job) and these
-markers. Without a plan (a directory of single runs, or another sweeper's
-sweep) it classifies every run directory found.
+markers. Without a plan (a directory of single runs, or an optimising
+sweeper's sweep, whose trials are drawn as it goes) it classifies every run
+directory found.
 """
 
 from __future__ import annotations
@@ -48,11 +51,12 @@ from hydra.experimental.callback import Callback
 from hydra.types import RunMode
 from omegaconf import DictConfig
 
-from research.sweep.grid import sweep_size
+from research.sweep.grid import grid, sweep_lines, sweep_size
 
 log = logging.getLogger(__name__)
 
 PROGRESS_DIR = ".progress"
+
 TOTAL_FILE = "total.json"
 PLAN_FILE = "plan.json"
 # the files that make a directory a run's (".hydra": sweeps from before job.json)
@@ -126,6 +130,16 @@ def job_error(job_return: JobReturn) -> str:
     except Exception as error:  # noqa: BLE001  the job's own error, whatever it is
         return f"{type(error).__name__}: {error}"
     return "unknown"
+
+
+def basic_sweeper() -> str:
+    """The ``_target_`` of Hydra's basic sweeper, from its config in Hydra's
+    ConfigStore (``hydra/sweeper=basic``)."""
+    from hydra.core.config_store import ConfigStore
+    from hydra.core.plugins import Plugins
+
+    Plugins.instance()  # Hydra's own plugins register their configs as they load
+    return str(ConfigStore.instance().load("hydra/sweeper/basic.yaml").node._target_)
 
 
 def write_plan(sweep_dir: Path, jobs, initial_job_idx: int = 0) -> Path:
@@ -254,20 +268,40 @@ class SweepProgress(Callback):
     """Counts finished jobs of a multirun on disk and reports after each."""
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        """The line "0/N jobs", and a rerun's old markers removed. Nothing is
+        created yet: Hydra calls this before it sets up the sweeper and the
+        launcher, which may still refuse the sweep (a bad setting) and must
+        then leave no directory behind."""
         root = Path(str(config.hydra.sweep.dir)) / PROGRESS_DIR
-        root.mkdir(parents=True, exist_ok=True)
-        for stale in [*root.glob("job_*.json"), *root.glob("failed_*.json"), *root.glob("start_*.json")]:  # a rerun starts afresh
-            stale.unlink()
-        total = sweep_size(config)
-        _write_atomic(root / TOTAL_FILE, {"total": total})
-        log.info(f"[progress] 0/{total if total is not None else '?'} jobs")
+        for stale in [*root.glob("job_*.json"), *root.glob("failed_*.json"), *root.glob("start_*.json"),
+                      root / TOTAL_FILE, root.parent / PLAN_FILE]:  # a rerun starts afresh
+            stale.unlink(missing_ok=True)
+        # worked out here, from the sweep's overrides (a job's config holds its
+        # own only), and written as the first job starts: the workers get
+        # this callback forked or pickled with Hydra's state
+        self.total = sweep_size(config)
+        self.plan = None
+        if str(config.hydra.sweeper.get("_target_", "")) == basic_sweeper():
+            try:
+                self.plan = grid(sweep_lines(config))
+            except Exception as err:  # noqa: BLE001  an override only the sweeper's own parser expands
+                log.warning(f"[progress] no plan.json for this sweep ({type(err).__name__}: {err}): "
+                            f"aggregate classifies its run directories one by one")
+        log.info(f"[progress] 0/{self.total if self.total is not None else '?'} jobs")
 
     def on_job_start(self, config: DictConfig, **kwargs: Any) -> None:
+        """The job's start marker; with the sweep's first job, its total and,
+        for Hydra's basic sweeper, its plan (hydra/sweeper=grid writes its
+        own as it launches): both before any job's task runs."""
         if config.hydra.mode != RunMode.MULTIRUN:
             return
         sweep_dir = Path(str(config.hydra.sweep.dir))
         root = sweep_dir / PROGRESS_DIR
         root.mkdir(parents=True, exist_ok=True)
+        if not (root / TOTAL_FILE).is_file():
+            _write_atomic(root / TOTAL_FILE, {"total": getattr(self, "total", None)})
+        if getattr(self, "plan", None) is not None and not (sweep_dir / PLAN_FILE).is_file():
+            write_plan(sweep_dir, self.plan)
         num = int(config.hydra.job.num)
         _write_atomic(root / f"start_{num}.json", {
             "num": num,
@@ -276,6 +310,8 @@ class SweepProgress(Callback):
         })
 
     def on_job_end(self, config: DictConfig, job_return: JobReturn, **kwargs: Any) -> None:
+        if config.hydra.mode != RunMode.MULTIRUN:
+            return
         sweep_dir = Path(str(config.hydra.sweep.dir))
         root = sweep_dir / PROGRESS_DIR
         root.mkdir(parents=True, exist_ok=True)

@@ -231,3 +231,33 @@ def test_a_killed_sweep_names_its_jobs_that_never_started_and_those_cut_short(tm
     never = [i for i in got.incomplete if i.status == NEVER_STARTED]
     assert f"- job #{never[-1].num}: job #{never[-1].num} never started ({' '.join(never[-1].overrides)})" in agg.stdout
     assert status_block(agg.stdout) == status_block(summ.stdout)
+
+
+def test_a_plain_sweep_writes_its_plan_and_a_single_run_no_marker(tmp_path):
+    """Hydra's basic sweeper (a plain -m, no experiment) gets its plan from
+    the progress callback, in the order the sweeper launches its jobs; the
+    jobs' job.json agree with it, and aggregate counts every planned job
+    complete. A single run leaves no progress marker anywhere."""
+    from research.sweep.progress import read_plan
+
+    sweep = tmp_path / "sweep"
+    r = cli("research.run", "-m", *QUICK, "planner=apf,iapf", "seed=0,1", "log.enabled=false",
+            f"hydra.sweep.dir={sweep}")
+    assert r.returncode == 0, r.stderr[-2000:]
+    def swept(overrides):
+        return [o for o in overrides if o.split("=")[0] in ("planner", "seed")]
+
+    plan = read_plan(sweep)
+    assert [p["num"] for p in plan] == [0, 1, 2, 3]
+    assert [swept(p["overrides"]) for p in plan] == [
+        [f"planner={p}", f"seed={s}"] for p in ("apf", "iapf") for s in (0, 1)]
+    # each job ran with its planned overrides, as Hydra typed them
+    jobs = {json.loads(p.read_text())["num"]: json.loads(p.read_text())["overrides"] for p in sweep.rglob("job.json")}
+    assert jobs == {p["num"]: p["overrides"] for p in plan}
+    swept = collect(sweep)
+    assert len(swept.runs) == 4 and not swept.incomplete
+    single = tmp_path / "single"
+    r = cli("research.run", *QUICK, "log.enabled=false", f"hydra.run.dir={single}",
+            f"hydra.sweep.dir={tmp_path / 'no_sweep'}")
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert not (tmp_path / "no_sweep").exists() and not list(single.rglob(".progress"))
