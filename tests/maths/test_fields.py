@@ -151,11 +151,7 @@ def sample_points(n, keep):
 def test_iapf_forces_are_minus_the_gradient_of_their_potential(gains):
     goal = np.array([3.0, 3.0])
     far_from_kinks = lambda p: surface(p).min() > 0.05 and abs(np.hypot(*(p - goal)) - gains.d_goal) > 1e-3
-    for p in sample_points(20, far_from_kinks):
-        att, rep = iapf_forces(p[None, :], goal, CENTERS, RADII, ROBOT, gains)
-        n_att, n_rep = numerical_forces("iapf", p, goal, gains)
-        np.testing.assert_allclose(att[0], n_att, rtol=1e-6, atol=1e-8)
-        np.testing.assert_allclose(rep[0], n_rep, rtol=1e-6, atol=1e-8)
+    assert_minus_gradient("iapf", iapf_forces, goal, gains, far_from_kinks, rep_atol=1e-8)
 
 
 def test_apf_forces_are_minus_the_gradient_of_their_potential():
@@ -163,11 +159,17 @@ def test_apf_forces_are_minus_the_gradient_of_their_potential():
     goal = np.array([3.0, 3.0])
     # away from contact (the clamp) and from the d = d_max rim (the kink)
     smooth = lambda p: surface(p).min() > 0.05 and np.abs(surface(p) - gains.d_max).min() > 1e-3
-    for p in sample_points(20, smooth):
-        att, rep = apf_forces(p[None, :], goal, CENTERS, RADII, ROBOT, gains)
-        n_att, n_rep = numerical_forces("apf", p, goal, gains)
+    assert_minus_gradient("apf", apf_forces, goal, gains, smooth, rep_atol=1e-7)
+
+
+def assert_minus_gradient(name, forces, goal, gains, keep, rep_atol):
+    """The forces at 20 sampled points where ``keep`` holds equal the central
+    differences of the potentials (``numerical_forces``)."""
+    for p in sample_points(20, keep):
+        att, rep = forces(p[None, :], goal, CENTERS, RADII, ROBOT, gains)
+        n_att, n_rep = numerical_forces(name, p, goal, gains)
         np.testing.assert_allclose(att[0], n_att, rtol=1e-6, atol=1e-8)
-        np.testing.assert_allclose(rep[0], n_rep, rtol=1e-6, atol=1e-7)
+        np.testing.assert_allclose(rep[0], n_rep, rtol=1e-6, atol=rep_atol)
 
 
 def test_the_cut_off_drops_only_the_discs_beyond_it():
