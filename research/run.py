@@ -74,17 +74,16 @@ def _run_claimed(cfg: RunConfig, scenario_cfg, scenario, planner, out_dir: Path,
     been read back and agrees with the episode, metrics.json with the
     fingerprint of the log, the config and itself
     (research.episode.completeness): a run is complete only with all three."""
-    import hashlib
     import time
 
-    from research.episode.completeness import fingerprint
+    from research.episode.completeness import fingerprint, text_sha256
     from research.episode.metrics import episode_metrics, path_bound, write_json_atomic, write_text_atomic
     from research.episode.rundir import record_job
     from research.episode.simulate import simulate
 
     job = {"num": None, "overrides": None, "sweep_dir": None, "choices": None, "planner": planner.name,
            "scenario": scenario.name, "seed": cfg.seed, "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-           "pid": os.getpid(), "config_sha256": hashlib.sha256(config_yaml.encode()).hexdigest()}
+           "pid": os.getpid(), "config_sha256": text_sha256(config_yaml)}
     if HydraConfig.initialized():
         hydra_cfg = HydraConfig.get()
         job["overrides"] = list(hydra_cfg.overrides.task)
@@ -315,12 +314,12 @@ def summary_line(m: dict) -> str:
 
 def remove_if_only_hydra(out_dir: Path) -> None:
     """Remove the job directory Hydra made for a rejected run when it holds
-    nothing but what Hydra wrote as the job started (``.hydra/``, the job's
-    log) and the run's lock: a rejected run leaves no directory that looks
+    nothing but what Hydra wrote as the job started (the job's log) and the
+    run's lock and job.json: a rejected run leaves no directory that looks
     like a run. A directory given as ``output_dir`` is the user's: kept."""
     from research.episode.rundir import JOB, LOCK
 
-    hydra_files = {".hydra", f"{HydraConfig.get().job.name}.log", LOCK, JOB}
+    hydra_files = {f"{HydraConfig.get().job.name}.log", LOCK, JOB}
     if out_dir.is_dir() and {p.name for p in out_dir.iterdir()} <= hydra_files:
         shutil.rmtree(out_dir, ignore_errors=True)
 

@@ -78,13 +78,19 @@ def metrics_digest(metrics: dict) -> str:
     return hashlib.sha256(json.dumps(plain, sort_keys=True).encode()).hexdigest()
 
 
+def text_sha256(text: str) -> str:
+    """SHA-256 of a text as the run writes it (UTF-8): config.yaml's in
+    job.json and metrics.json."""
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
 def fingerprint(log: Path | None, config_yaml: str, metrics: dict) -> dict:
     """The FINGERPRINT_KEYS of a finished run: the log's size [bytes] and
     SHA-256 (None without a log), the config text's and the metrics' SHA-256."""
     return {
         "log_bytes": None if log is None else log.stat().st_size,
         "log_sha256": None if log is None else sha256_of(log),
-        "config_sha256": hashlib.sha256(config_yaml.encode()).hexdigest(),
+        "config_sha256": text_sha256(config_yaml),
         "metrics_sha256": metrics_digest(metrics),
     }
 

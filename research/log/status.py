@@ -2,14 +2,13 @@
 classification ``research.aggregate`` and ``research.summary`` share.
 
 ``research.episode.completeness.check_files`` decides from the files and the
-fingerprint metrics.json records (sizes and SHA-256, about 1 ms a log).
+fingerprint metrics.json records (sizes and SHA-256: no log is decoded).
 What a fingerprint cannot vouch for by itself is that the log it hashes
 says what metrics.json says: the run checks that once, as it finishes
 (``verify_log``, before it writes metrics.json), so an intact fingerprint
 means an agreeing log. A run without a fingerprint (written before it
-existed) has its log's result decoded here instead (``read_result``, about
-10 ms a log against 20 ms for ``load_run``; on the 40-job crowd sweep the
-fingerprint check of every run costs under 0.1 s in all).
+existed) has its log's result decoded here instead (``read_result``, which
+reads the run's result and not its frames, as ``load_run`` would).
 """
 
 from __future__ import annotations
@@ -37,7 +36,7 @@ def verify_log(path: Path, metrics: dict) -> None:
     result = read_result(path)
     wrong = disagreement(result, metrics)
     if wrong:
-        raise LogError(path, f"the log read back disagrees with the episode ({'; '.join(wrong)})")
+        raise LogError(path, f"the log disagrees with metrics.json ({'; '.join(wrong)})")
 
 
 def classify(run_dir: Path, log_name: str = "episode.rrd", planned: dict | None = None,
@@ -51,11 +50,7 @@ def classify(run_dir: Path, log_name: str = "episode.rrd", planned: dict | None 
     if not log.is_file():  # a run without a log (log.enabled=false): nothing to decode
         return status
     try:
-        result = read_result(log)
+        verify_log(log, status.metrics or {})
     except LogError as err:
         return dataclasses.replace(status, status=INCOMPLETE, reason=f"{log_name}: {err.reason}")
-    wrong = disagreement(result, status.metrics or {})
-    if wrong:
-        return dataclasses.replace(status, status=INCOMPLETE,
-                                   reason=f"{log_name} and metrics.json disagree: {'; '.join(wrong)}")
     return dataclasses.replace(status, needs_decoding=False)

@@ -126,8 +126,7 @@ def _segments_free(p: np.ndarray, q: np.ndarray, centers: np.ndarray, radii: np.
     of ``_disc_blocks`` and their ``_block_boxes``, made here when None): a
     block is tested only against the segments still free whose bounding box
     meets the block's, so a blocked segment drops out early and a free one
-    meets only the blocks near it (measured on 300 discs: 5x faster on a
-    straight wall, 3x on random discs, than every segment against every disc).
+    meets only the blocks near it, instead of every segment against every disc.
     """
     if blocks is None:
         idx = _disc_blocks(centers, radii)
