@@ -10,6 +10,15 @@ defaults:
 
 seed: 0                  # the run's np.random.Generator seed (SA is the only stochastic planner)
 
+# the parameters of the per-episode metrics (research/config.py: MetricsConfig; docs/metrics.md)
+metrics:
+  # [m/s] slower steps are stopped (time_stopped; no heading): below
+  # max_accel * dt = 0.05, one step of full acceleration from rest, and ten
+  # times the stuck detector's min_step per step (0.002 m/s)
+  stopped_speed: 0.02
+  # [m] to a moving obstacle's surface: CrowdNav's discomfort_dist (Chen et al. 2019)
+  discomfort_distance: 0.2
+
 hydra:
   job:
     chdir: false

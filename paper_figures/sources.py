@@ -91,7 +91,9 @@ class Runs:
 
 
 def metrics(run: RunLog) -> dict:
-    return metrics_from_log(run)
+    """The run's metrics from its log; no figure draws min_ttc or
+    discomfort_time, which would load the compiled collision-time kernel."""
+    return metrics_from_log(run, obstacle_metrics=False)
 
 
 def time_ran(run: RunLog) -> float:

@@ -1,62 +1,63 @@
-"""``python -m research.aggregate SWEEP_DIR [--out DIR]``: a sweep directory
--> one table per planner and scenario family, as CSV and markdown, with plots.
+"""``python -m research.aggregate SWEEP_DIR [--out DIR] [--seed S]``: a sweep
+directory -> the tidy table of its episodes, one summary row per planner and
+scenario family with intervals, the planners compared pairwise, and plots.
 
 Every planned job of the sweep (its ``plan.json``; without one, every run
 directory under SWEEP_DIR) is complete, incomplete, failed or never started
 (``research.sweep.progress.sweep_status``; the definition of complete is
 ``research.episode.completeness``'s, the one ``research.summary`` uses).
-Only complete runs enter the rates; the others are counted in their group's
-``incomplete`` column and listed with their job number, overrides and reason,
-never dropped silently. The command exits 1 when a job is incomplete or
-never started (the tables do not describe the whole sweep), 0 when every
-job is complete or failed (failed jobs are named with their error).
+Only complete runs enter the statistics; the others are rows of the tidy
+table with their status and reason, counted in their group's ``incomplete``
+column and listed with their job number, overrides and reason, never dropped
+silently. The command exits 1 when a job is incomplete or never started (the
+tables do not describe the whole sweep), 0 when every job is complete or
+failed (failed jobs are named with their error).
 
-Per (family, planner), over the complete runs:
-- runs, and the rates of each outcome (reached = success, collision,
-  timeout, stuck) [fraction of complete runs];
-- path_length_ratio and time_ratio (path length / the optimal-path lower
-  bound; time to goal / the bound's time at max_speed): median and
-  interquartile range [q25, q75], over the runs that reached the goal and
-  have a bound;
-- min_clearance: the smallest over all runs and the median of the per-run
-  minima [m] (negative = contact);
-- mode_switches: mean per run; step_compute_us: median of the per-run medians
-  [us] (wall clock of the machine that ran the sweep).
+Outputs (default ``SWEEP_DIR/aggregate/``), every file written atomically:
+- ``episodes.parquet``, ``episodes.csv``: one row per planned job, every
+  metrics.json key and every override (``research.analysis.episodes``);
+- ``table.csv``, ``table.md``: one row per (family, planner), and per
+  planner over every family pooled (family ``all``), every rate
+  with its Wilson 95 % interval and every median or mean with its seeded
+  bootstrap 95 % interval (``research.analysis.groups``); the markdown
+  rounded, with the jobs that are not complete;
+- ``comparisons.csv``, ``comparisons.md``: every pair of planners on the
+  same episodes, McNemar's exact test on success and the sign test on time,
+  Holm-adjusted (``research.analysis.paired``); the markdown lists the
+  significant differences;
+- ``pivot.md``: planners x families, "success rate (interval) · median time
+  ratio", in bold the highest success rate of each family and every rate
+  not significantly below it;
+- ``outcomes.png`` (outcome rates per planner, one panel per family, the
+  success rate's interval drawn) and ``ratios.png`` (distributions of
+  path_length_ratio and time_ratio, each box with its median's bootstrap
+  interval beside it).
 
-Outputs (default ``SWEEP_DIR/aggregate/``): ``table.csv`` (one row per group,
-machine-readable), ``table.md`` (the same, rounded, plus the incomplete
-runs), ``pivot.md`` (planners x families: success rate and median time
-ratio, with the collision rate where it is not 0), ``outcomes.png`` (outcome rates per planner, one panel per family) and
-``ratios.png`` (distributions of path_length_ratio and time_ratio). The
-family of a run is its scenario name without the ``_<seed>`` suffix
-(``crowd_17`` -> ``crowd``); hand-made scenarios are their own family.
+``--seed`` seeds every bootstrap resample (default 0): the same sweep and
+seed give the same intervals, to the last digit. The metrics and their
+formulas are in docs/metrics.md.
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
-import io
 import math
-import re
 import sys
-from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from research.analysis.episodes import episode_table, family_of, write_tables
+from research.analysis.groups import OUTCOME_RATES, group_table
+from research.analysis.paired import ALL, ALPHA, comparisons, tied_with_best
 from research.episode.completeness import COMPLETE, FAILED, INCOMPLETE, NEVER_STARTED, RunStatus
 from research.episode.metrics import write_text_atomic
 from research.episode.simulate import OUTCOMES
 from research.sweep.progress import sweep_status
 
 DEFAULT_OUT = "aggregate"
-
-
-def family_of(scenario: str) -> str:
-    """'crossing_17' -> 'crossing'; hand-made scenario names stay as they are."""
-    return re.sub(r"_\d+$", "", scenario)
+__all__ = ["aggregate", "collect", "exit_code", "family_of", "status_lines", "table"]
 
 
 @dataclass(frozen=True)
@@ -79,12 +80,17 @@ class Sweep:
     runs: list[dict] = field(default_factory=list)  # complete metrics.json contents
     incomplete: list[Incomplete] = field(default_factory=list)  # every job or run that is not complete
     planned: int | None = None  # the plan's number of jobs; None without a plan
+    statuses: list[RunStatus] = field(default_factory=list)  # every job, in plan order
 
     def counts(self) -> dict[str, int]:
         counts = {COMPLETE: len(self.runs), INCOMPLETE: 0, FAILED: 0, NEVER_STARTED: 0}
         for i in self.incomplete:
             counts[i.status] += 1
         return counts
+
+    def episodes(self):
+        """The tidy table: one row per job (``research.analysis.episodes``)."""
+        return episode_table(self.statuses, self.root)
 
 
 def identity(status: RunStatus) -> tuple[str | None, str | None]:
@@ -103,9 +109,9 @@ def identity(status: RunStatus) -> tuple[str | None, str | None]:
 
 def collect(root: Path) -> Sweep:
     """Every planned job (or run directory) under ``root``, complete or not."""
-    root = Path(root)
+    root = Path(root).resolve()
     plan, statuses = sweep_status(root)
-    sweep = Sweep(root, planned=None if plan is None else len(plan))
+    sweep = Sweep(root, planned=None if plan is None else len(plan), statuses=list(statuses))
     for s in statuses:
         if s.status == COMPLETE:
             sweep.runs.append({**s.metrics, "_dir": s.path})
@@ -146,102 +152,81 @@ def exit_code(sweep: Sweep) -> int:
     return 1 if c[INCOMPLETE] or c[NEVER_STARTED] else 0
 
 
-def _quantiles(values: list[float]) -> tuple[float, float, float]:
-    """(median, q25, q75), NaN for no values."""
-    if not values:
-        return (math.nan,) * 3
-    q25, med, q75 = np.quantile(np.asarray(values, float), [0.25, 0.5, 0.75])
-    return float(med), float(q25), float(q75)
+def table(sweep: Sweep, seed: int = 0) -> list[dict]:
+    """One summary row per (family, planner), sorted
+    (``research.analysis.groups.group_table`` of the sweep's tidy table)."""
+    return pooled_group_table(sweep.episodes(), seed).to_dict("records")
 
 
-COLUMNS = (
-    "family", "planner", "runs", "incomplete",
-    *(f"{o}_rate" for o in OUTCOMES),
-    "path_length_ratio_median", "path_length_ratio_q25", "path_length_ratio_q75", "path_length_ratio_n",
-    "time_ratio_median", "time_ratio_q25", "time_ratio_q75",
-    "min_clearance_min", "min_clearance_median", "mode_switches_mean", "step_compute_us_median",
-)
+def pooled_group_table(episodes, seed: int = 0):
+    """``group_table`` of the families, then, when there are several, one
+    row per planner of every family pooled (family ``all``)."""
+    import pandas as pd
+
+    groups = group_table(episodes, seed)
+    if groups["family"].nunique() > 1:
+        groups = pd.concat([groups, group_table(episodes.assign(family=ALL), seed)], ignore_index=True)
+    return groups
 
 
-def table(sweep: Sweep) -> list[dict]:
-    """One row per (family, planner), sorted, with the COLUMNS."""
-    groups: dict[tuple[str, str], list[dict]] = defaultdict(list)
-    for m in sweep.runs:
-        groups[(family_of(m["scenario"]), m["planner"])].append(m)
-    incomplete: dict[tuple[str, str], int] = defaultdict(int)
-    for i in sweep.incomplete:
-        if i.family is not None and i.planner is not None:
-            incomplete[(i.family, i.planner)] += 1
-            groups.setdefault((i.family, i.planner), [])
-    rows = []
-    for (fam, planner), ms in sorted(groups.items()):
-        n = len(ms)
-        row = {"family": fam, "planner": planner, "runs": n, "incomplete": incomplete[(fam, planner)]}
-        for o in OUTCOMES:
-            row[f"{o}_rate"] = sum(m["outcome"] == o for m in ms) / n if n else math.nan
-        reached = [m for m in ms if m["reached"]]
-        plr = [m["path_length_ratio"] for m in reached if m["path_length_ratio"] is not None]
-        tr = [m["time_ratio"] for m in reached if m["time_ratio"] is not None]
-        (row["path_length_ratio_median"], row["path_length_ratio_q25"], row["path_length_ratio_q75"]) = _quantiles(plr)
-        row["path_length_ratio_n"] = len(plr)
-        (row["time_ratio_median"], row["time_ratio_q25"], row["time_ratio_q75"]) = _quantiles(tr)
-        clear = [m["min_clearance"] for m in ms if m["min_clearance"] is not None]
-        row["min_clearance_min"] = min(clear) if clear else math.nan
-        row["min_clearance_median"] = float(np.median(clear)) if clear else math.nan
-        row["mode_switches_mean"] = float(np.mean([m["mode_switches"] for m in ms])) if ms else math.nan
-        us = [m["step_compute_us"] for m in ms if m["step_compute_us"] is not None]
-        row["step_compute_us_median"] = float(np.median(us)) if us else math.nan
-        rows.append(row)
-    return rows
-
-
-def to_csv(rows: list[dict]) -> str:
-    out = io.StringIO()
-    writer = csv.DictWriter(out, fieldnames=COLUMNS, lineterminator="\n")
-    writer.writeheader()
-    for row in rows:
-        writer.writerow({k: ("" if isinstance(v, float) and math.isnan(v) else v) for k, v in row.items()})
-    return out.getvalue()
+def _nan(x) -> bool:
+    return x is None or (isinstance(x, float) and math.isnan(x))
 
 
 def _pct(x: float) -> str:
-    return "–" if math.isnan(x) else f"{100 * x:.0f}%"
+    return "–" if _nan(x) else f"{100 * x:.0f}%"
 
 
 def _num(x: float, digits: int = 2) -> str:
-    return "–" if math.isnan(x) else f"{x:.{digits}f}"
+    return "–" if _nan(x) else f"{x:.{digits}f}"
+
+
+def _rate(row: dict, name: str) -> str:
+    """"75% (41–93)": a rate and its Wilson interval, in percent."""
+    if _nan(row[name]):
+        return "–"
+    return f"{100 * row[name]:.0f}% ({100 * row[name + '_lo']:.0f}–{100 * row[name + '_hi']:.0f})"
+
+
+def _median(row: dict, name: str, digits: int = 2) -> str:
+    """"0.61 (0.55–0.70)": a statistic and its bootstrap interval."""
+    if _nan(row.get(name)):
+        return "–"
+    return f"{row[name]:.{digits}f} ({row[name + '_lo']:.{digits}f}–{row[name + '_hi']:.{digits}f})"
 
 
 def _spread(row: dict, key: str) -> str:
-    if math.isnan(row[f"{key}_median"]):
+    if _nan(row[f"{key}_median"]):
         return "–"
     return f"{row[f'{key}_median']:.2f} [{row[f'{key}_q25']:.2f}, {row[f'{key}_q75']:.2f}]"
 
 
 def to_markdown(rows: list[dict], sweep: Sweep) -> str:
-    """The rounded table, then every incomplete run by path."""
-    head = ("| family | planner | runs | success | collision | timeout | stuck | path ratio | time ratio "
-            "| min clearance [m] (min / median) | mode switches | step [us] |")
+    """The rounded table, then every job that is not complete."""
+    head = ("| family | planner | runs | success | collision | timeout | stuck | SPL | path ratio | time ratio "
+            "| nav time [s] | min clearance [m] (min / median) | mode switches | step [us] |")
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     for r in rows:
-        runs = f"{r['runs']}" + (f" (+{r['incomplete']} incomplete)" if r["incomplete"] else "")
+        runs = f"{r['runs']}" + (f" (+{r['incomplete']} not complete)" if r["incomplete"] else "")
         lines.append(
-            f"| {r['family']} | {r['planner']} | {runs} | {_pct(r['reached_rate'])} | {_pct(r['collision_rate'])} "
-            f"| {_pct(r['timeout_rate'])} | {_pct(r['stuck_rate'])} | {_spread(r, 'path_length_ratio')} "
-            f"| {_spread(r, 'time_ratio')} | {_num(r['min_clearance_min'])} / {_num(r['min_clearance_median'])} "
+            f"| {r['family']} | {r['planner']} | {runs} | " + " | ".join(_rate(r, n) for n in OUTCOME_RATES.values())
+            + f" | {_median(r, 'spl')} | {_spread(r, 'path_length_ratio')} | {_spread(r, 'time_ratio')} "
+            f"| {_num(r['nav_time'], 1)} | {_num(r['min_clearance_min'])} / {_num(r['min_clearance_median'])} "
             f"| {_num(r['mode_switches_mean'], 1)} | {_num(r['step_compute_us_median'], 0)} |"
         )
-    lines.append("")
-    lines.append("Ratios: median [q25, q75] over the runs that reached the goal; 1 is the physical limit "
-                 "(the shortest collision-free path, at max_speed).")
-    lines += ["", *status_lines(sweep)]
+    lines += ["", "Rates: percent of the complete runs (Wilson 95 % interval). SPL: mean over every run, a failure "
+              "counting 0 (bootstrap 95 % interval). Ratios: median [q25, q75] over the runs that reached the goal; "
+              "1 is the physical limit (the shortest collision-free path, at max_speed). Nav time: mean time to "
+              "goal of the successful runs. Definitions: docs/metrics.md.", "", *status_lines(sweep)]
     return "\n".join(lines) + "\n"
 
 
-def to_pivot(rows: list[dict]) -> str:
+def to_pivot(rows: list[dict], bold: set[tuple[str, str]] = frozenset()) -> str:
     """The compact view: one row per planner, one column per family, each
-    cell "success rate · median time ratio" (the README's table)."""
-    families = sorted({r["family"] for r in rows})
+    cell "success rate (Wilson interval) · median time ratio", with the
+    collision rate where it is not 0; the (family, planner) cells of ``bold``
+    (``research.analysis.paired.tied_with_best``) in bold."""
+    families = sorted({r["family"] for r in rows}, key=lambda f: (f == ALL, f))  # the pooled column last
     planners = sorted({r["planner"] for r in rows})
     by_key = {(r["family"], r["planner"]): r for r in rows}
     lines = ["| planner | " + " | ".join(families) + " |", "|---|" + "---|" * len(families)]
@@ -252,7 +237,8 @@ def to_pivot(rows: list[dict]) -> str:
             if r is None or not r["runs"]:
                 cells.append("–")
                 continue
-            cell = f"{_pct(r['reached_rate'])} · {_num(r['time_ratio_median'])}"
+            rate = _rate(r, "success_rate")
+            cell = (f"**{rate}**" if (fam, p) in bold else rate) + f" · {_num(r['time_ratio_median'])}"
             if r["collision_rate"] > 0:
                 cell += f" ({_pct(r['collision_rate'])} coll.)"
             cells.append(cell)
@@ -260,12 +246,48 @@ def to_pivot(rows: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def plot(rows: list[dict], sweep: Sweep, out: Path) -> list[Path]:
+def _one(x: float) -> str:
+    """One decimal, never "-0.0"."""
+    return f"{round(x, 1) + 0.0:.1f}"
+
+
+def comparisons_markdown(compared) -> str:
+    """The significant differences, per group and metric, then how to read them."""
+    lines = []
+    significant = compared[compared["significant"]] if len(compared) else compared
+    for (group, metric), rows in significant.groupby(["group", "metric"], sort=True):
+        lines += ["", f"### {group}: {metric}", "",
+                  "| better | worse | pairs | better / worse | effect | p (Holm) |", "|---|---|---|---|---|---|"]
+        for r in rows.itertuples():
+            a_wins = r.a_better > r.b_better
+            better, worse = (r.a, r.b) if a_wins else (r.b, r.a)
+            wins = f"{max(r.a_better, r.b_better)} / {min(r.a_better, r.b_better)}"
+            if metric == "success":
+                effect = f"{100 * abs(r.effect):.0f} points"
+            else:
+                sign = 1 if a_wins else -1  # effect is a - b: report how much sooner the better one arrived
+                lo, hi = sorted((-sign * r.effect_lo, -sign * r.effect_hi))
+                effect = f"{_one(-sign * r.effect)} s sooner [{_one(lo)}, {_one(hi)}]"
+            lines.append(f"| {better} | {worse} | {r.pairs} | {wins} | {effect} | {r.p_holm:.2g} |")
+    if not lines:
+        lines = ["", "No difference is significant." if len(compared) else
+                 "No comparison: no two planners ran the same episodes (family, scenario and seed)."]
+    tests = len(compared)
+    return (f"# Paired comparisons\n\n{tests} tests: every pair of planners on the same episodes (same family, "
+            f"scenario and seed), per family and over all families. Success: McNemar's exact test on the pairs "
+            f"where one planner reached the goal and the other did not. Time: the exact sign test on the pairs "
+            f"where both did (effect: median of the paired differences of time to goal [bootstrap 95 % "
+            f"interval]). p-values Holm-adjusted within each family and metric; listed: adjusted p < {ALPHA}. "
+            f"Every test is in comparisons.csv.\n" + "\n".join(lines) + "\n")
+
+
+def plot(rows: list[dict], sweep: Sweep, out: Path, seed: int = 0) -> list[Path]:
     """outcomes.png and ratios.png; the written paths."""
     from paper_figures.style import colour, label, plt, save
+    from research.analysis.stats import bootstrap_median
 
     written: list[Path] = []
-    families = sorted({r["family"] for r in rows})
+    families = sorted({r["family"] for r in rows} - {ALL})
     planners = sorted({r["planner"] for r in rows})
     if not families:
         return written
@@ -276,17 +298,23 @@ def plot(rows: list[dict], sweep: Sweep, out: Path) -> list[Path]:
         x = np.arange(len(planners))
         bottom = np.zeros(len(planners))
         for o in OUTCOMES:
-            h = np.array([by_key.get((fam, p), {}).get(f"{o}_rate", 0.0) for p in planners])
+            h = np.array([by_key.get((fam, p), {}).get(OUTCOME_RATES[o], 0.0) for p in planners], dtype=float)
             h = np.nan_to_num(h)
             ax.bar(x, h, bottom=bottom, color=outcome_colour[o], label=o, width=0.75)
             bottom += h
+        lo = np.array([by_key.get((fam, p), {}).get("success_rate_lo", np.nan) for p in planners], dtype=float)
+        hi = np.array([by_key.get((fam, p), {}).get("success_rate_hi", np.nan) for p in planners], dtype=float)
+        rate = np.array([by_key.get((fam, p), {}).get("success_rate", np.nan) for p in planners], dtype=float)
+        ax.errorbar(x, rate, yerr=[rate - lo, hi - rate], fmt="none", ecolor="black", elinewidth=0.9, capsize=2,
+                    label="success 95 % interval")
         ax.set_xticks(x, [label(p) for p in planners], rotation=60, ha="right")
         ax.set_title(fam)
         ax.set_ylim(0, 1)
     axes[0][0].set_ylabel("fraction of runs")
     handles, labels = axes[0][0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="upper center", ncol=len(OUTCOMES), bbox_to_anchor=(0.5, 1.08), frameon=False)
-    fig.suptitle(f"Outcomes per planner and family ({len(sweep.runs)} runs)", y=1.14)
+    fig.legend(handles, labels, loc="upper center", ncol=len(OUTCOMES) + 1, bbox_to_anchor=(0.5, 1.08), frameon=False)
+    fig.suptitle(f"Outcomes per planner and family ({len(sweep.runs)} runs; bars: Wilson 95 % interval of "
+                 f"the success rate)", y=1.14)
     written += [p for p in save(fig, out, "outcomes") if p.suffix == ".png"]
 
     fig, axes = plt.subplots(2, len(families), figsize=(2.6 * len(families) + 0.6, 5.4), sharey="row", squeeze=False)
@@ -294,17 +322,23 @@ def plot(rows: list[dict], sweep: Sweep, out: Path) -> list[Path]:
         for row_i, (key, name) in enumerate((("path_length_ratio", "path length / optimal"),
                                               ("time_ratio", "time / optimal time"))):
             ax = axes[row_i][col]
-            data, colours, ticks = [], [], []
+            data, colours, ticks, intervals = [], [], [], []
             for p in planners:
                 vals = [m[key] for m in sweep.runs if family_of(m["scenario"]) == fam and m["planner"] == p
-                        and m["reached"] and m[key] is not None]
+                        and m["reached"] and m.get(key) is not None]
                 data.append(vals if vals else [math.nan])
+                intervals.append(bootstrap_median(vals, seed, fam, p, f"{key}_median") if vals else (None, None))
                 colours.append(colour(p))
                 ticks.append(label(p))
-            bp = ax.boxplot(data, patch_artist=True, widths=0.6, showfliers=True, flierprops={"markersize": 2})
+            bp = ax.boxplot(data, patch_artist=True, widths=0.5, showfliers=True, flierprops={"markersize": 2})
             for patch, c in zip(bp["boxes"], colours):
                 patch.set_facecolor(c)
                 patch.set_alpha(0.6)
+            for x, (vals, (lo, hi)) in enumerate(zip(data, intervals), start=1):  # beside each box
+                if lo is not None:
+                    med = float(np.median(vals))
+                    ax.errorbar([x + 0.36], [med], yerr=[[med - lo], [hi - med]], fmt="D", ms=2.5, color="black",
+                                elinewidth=1.2, capsize=1.5)
             ax.axhline(1.0, color="black", lw=0.8, ls="--")
             if row_i == 0:  # how many episodes each box summarises
                 for x, vals in enumerate(data, start=1):
@@ -317,24 +351,33 @@ def plot(rows: list[dict], sweep: Sweep, out: Path) -> list[Path]:
                 ax.set_title(fam, pad=12)  # room for the n= labels
             if col == 0:
                 ax.set_ylabel(name)
-    fig.suptitle("Distance from the physical limit (runs that reached the goal; dashed: the bound)")
+    fig.suptitle("Distance from the physical limit (runs that reached the goal; dashed: the bound; "
+                 "black, beside each box: the median's bootstrap 95 % interval)")
     fig.tight_layout()
     written += [p for p in save(fig, out, "ratios") if p.suffix == ".png"]
     return written
 
 
-def aggregate(root: Path, out: Path | None = None, *, plots: bool = True) -> tuple[list[dict], Sweep, Path]:
-    """Collect, tabulate and write; (rows, sweep, output dir)."""
+def aggregate(root: Path, out: Path | None = None, *, plots: bool = True, seed: int = 0,
+              sweep: Sweep | None = None) -> tuple[list[dict], Sweep, Path]:
+    """Collect (unless ``sweep`` is given), tabulate, compare and write;
+    (rows, sweep, output dir)."""
     root = Path(root)
     out = Path(out) if out is not None else root / DEFAULT_OUT
-    sweep = collect(root)
-    rows = table(sweep)
+    sweep = sweep if sweep is not None else collect(root)
+    episodes = sweep.episodes()
+    groups = pooled_group_table(episodes, seed)
+    compared = comparisons(episodes, seed)
+    rows = groups.to_dict("records")
     out.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(out / "table.csv", to_csv(rows))
+    write_tables(episodes, out)
+    write_text_atomic(out / "table.csv", groups.to_csv(index=False))
     write_text_atomic(out / "table.md", to_markdown(rows, sweep))
-    write_text_atomic(out / "pivot.md", to_pivot(rows))
+    write_text_atomic(out / "comparisons.csv", compared.to_csv(index=False))
+    write_text_atomic(out / "comparisons.md", comparisons_markdown(compared))
+    write_text_atomic(out / "pivot.md", to_pivot(rows, tied_with_best(groups, compared)))
     if plots:
-        plot(rows, sweep, out)
+        plot(rows, sweep, out, seed)
     return rows, sweep, out
 
 
@@ -342,21 +385,28 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m research.aggregate", description=__doc__.split("\n\n")[0])
     parser.add_argument("root", type=Path, help="a sweep directory, e.g. runs/benchmark")
     parser.add_argument("--out", type=Path, default=None, help="output directory (default ROOT/aggregate)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the bootstrap intervals (default 0)")
     parser.add_argument("--no-plots", action="store_true", help="tables only")
     args = parser.parse_args(argv)
     if not args.root.is_dir():
         print(f"error: {args.root} is not a directory", file=sys.stderr)
         return 2
-    rows, sweep, out = aggregate(args.root, args.out, plots=not args.no_plots)
-    if not sweep.runs and not sweep.incomplete:
+    if args.seed < 0:
+        print(f"error: --seed must be >= 0, got {args.seed}", file=sys.stderr)
+        return 2
+    sweep = collect(args.root)
+    if not sweep.statuses:
         print(f"error: no runs under {args.root} (no plan.json, job.json, metrics.json or episode.rrd found)",
               file=sys.stderr)
         return 2
+    rows, sweep, out = aggregate(args.root, args.out, plots=not args.no_plots, seed=args.seed, sweep=sweep)
     print(f"{args.root}: {status_lines(sweep)[0]}\n")
     print(to_markdown(rows, sweep))
-    print("Success rate · median time ratio, per planner and family:\n")
-    print(to_pivot(rows))
-    print(f"written: {out / 'table.csv'}, {out / 'table.md'}, pivot.md" + (", outcomes.png, ratios.png" if not args.no_plots else ""))
+    print("Success rate (95 % interval) · median time ratio, per planner and family "
+          "(bold: the best and those not significantly below it):\n")
+    print((out / "pivot.md").read_text())
+    print(f"written: {out}/ episodes.parquet, episodes.csv, table.csv, table.md, comparisons.csv, "
+          f"comparisons.md, pivot.md" + (", outcomes.png, ratios.png" if not args.no_plots else ""))
     code = exit_code(sweep)
     if code:
         print(f"error: the sweep under {args.root} is not complete (see above): its tables describe "

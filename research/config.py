@@ -435,6 +435,27 @@ class LogConfig:
 
 
 @dataclass
+class MetricsConfig:
+    """Parameters of the per-episode metrics that their formulas leave open
+    (research/episode/metrics.py; docs/metrics.md). Recorded in the log's run
+    properties, so that metrics recomputed from a log use the same values."""
+
+    # [m/s] a step slower than this is stopped: it counts in time_stopped and
+    # has no heading (curvature_mean and heading_change skip it). 0.02: 4% of
+    # the default max_speed; below max_accel * dt = 0.05 m/s, the speed of one
+    # step of full acceleration from rest, so a robot that starts or brakes at
+    # full acceleration moves from its first step (a threshold of exactly
+    # 0.05 would leave that step to rounding); ten times the stuck detector's
+    # min_step (1e-4 m per 0.05 s step = 0.002 m/s), standing still.
+    stopped_speed: float = 0.02
+    # [m] surface-to-surface distance to a moving obstacle below which the
+    # time counts as discomfort_time: CrowdNav's discomfort_dist (Chen et al.
+    # 2019, "Crowd-Robot Interaction"), whose robot and humans (0.3 m) are of
+    # our robot's size (0.2 m).
+    discomfort_distance: float = 0.2
+
+
+@dataclass
 class RunConfig:
     scenario: ScenarioConfig = MISSING
     # When set (family=NAME), the scenario is drawn from this family with the
@@ -444,6 +465,7 @@ class RunConfig:
     gains: GainsConfig = MISSING
     sim: SimConfig = field(default_factory=SimConfig)
     log: LogConfig = field(default_factory=LogConfig)
+    metrics: MetricsConfig = field(default_factory=MetricsConfig)
     seed: int = 0
     # Where the run writes episode.rrd and metrics.json. None: Hydra's job
     # output directory.
@@ -590,6 +612,10 @@ def validate_run_config(cfg: RunConfig) -> None:
     _check_positive(cfg.sim.max_steps, "sim.max_steps")
     _check_positive(cfg.sim.path_bound_max_edges, "sim.path_bound_max_edges")
     _check_positive(cfg.log.chunk_steps, "log.chunk_steps")
+    _check_finite(cfg.metrics, "metrics")
+    _check_positive(cfg.metrics.stopped_speed, "metrics.stopped_speed")
+    if not cfg.metrics.discomfort_distance >= 0:
+        raise ConfigError(f"metrics.discomfort_distance must be >= 0, got {cfg.metrics.discomfort_distance}")
     if cfg.gains.attraction not in ("eq13", "eq14"):
         raise ConfigError(f"gains.attraction must be 'eq13' or 'eq14', got {cfg.gains.attraction!r}")
     if cfg.gains.velocity_mode not in ("proportional", "unit"):

@@ -115,6 +115,7 @@ def _run_claimed(cfg: RunConfig, scenario_cfg, scenario, planner, out_dir: Path,
                 scenario_yaml=to_yaml(scenario_cfg),
                 chunk_steps=cfg.log.chunk_steps,
                 bound=bound,
+                metrics=cfg.metrics,
             )
         episode = simulate(scenario, planner, cfg.sim, rng, seed=cfg.seed, sink=recorder)
     except BaseException:
@@ -123,7 +124,7 @@ def _run_claimed(cfg: RunConfig, scenario_cfg, scenario, planner, out_dir: Path,
         raise
     if episode.collision is not None:
         log.warning("%s/%s seed %d: %s", planner.name, scenario.name, cfg.seed, episode.collision[2])
-    metrics = episode_metrics(episode, bound, scenario.max_speed)
+    metrics = episode_metrics(episode, bound, scenario.max_speed, scenario=scenario, params=cfg.metrics)
     log_path = out_dir / cfg.log.filename if cfg.log.enabled else None
     if log_path is not None:
         from research.log.status import verify_log
@@ -157,6 +158,8 @@ KERNELS: dict[str, tuple[tuple, tuple, tuple]] = {
 # what the log draws, compiled when logging is on
 LOGGED = {"iapf_mvvo": ((VO, "picture"),), "vo_mv": ((VO, "picture"),), "vo_tg": ((VO, "picture"),),
           "dwa": ((VO, "cone_edges"),)}
+# what every episode's metrics call (min_ttc), whatever the planner
+METRICS = ((VO, "entry_times"),)
 # a sweep's workers do not know their jobs' planners yet: everything
 EVERYTHING = (((VO, "mv_geometry"), (VO, "tg")),
               ((VO, "mv_wedge"), (VO, "mv_fallback"), (VO, "picture"), (VO, "union"), (VO, "ttc"), (VO, "cone_edges"), (VO, "samples"),
@@ -175,6 +178,7 @@ def kernel_plan(planner: str | None, logging_on: bool = True) -> tuple[tuple, tu
     if planner is None:
         return EVERYTHING
     first, side, last = KERNELS.get(planner, ((), (), ()))
+    side = side + tuple(p for p in METRICS if p not in side)
     return first, side + (LOGGED.get(planner, ()) if logging_on else ()), last
 
 

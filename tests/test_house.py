@@ -4,7 +4,7 @@ patches another library or imports its private names.
 
 The layers, lowest first (a module may import its own layer and those below):
 config -> world -> maths -> planners -> episode -> log -> sweep -> run ->
-the commands (aggregate, summary, tune) -> bench. paper_figures reads logs
+analysis -> the commands (aggregate, summary, tune) -> bench. paper_figures reads logs
 only; hydra_plugins may use the sweep layer; the library imports neither.
 """
 
@@ -28,7 +28,8 @@ LAYERS = [
     ["research.log"],
     ["research.sweep"],
     ["research.run"],
-    ["research.aggregate", "research.summary", "research.tune", "research.compare"],
+    ["research.analysis"],
+    ["research.aggregate", "research.summary", "research.tune", "research.compare", "research.claims"],
     ["research.bench"],
 ]
 # Which of our modules each other package may import (prefixes).

@@ -21,7 +21,7 @@ import pyarrow as pa
 from rerun.chunk import RrdReader
 
 from research.log import writer as R
-from research.episode.metrics import compute_metrics
+from research.episode.metrics import ObstacleDiscs, compute_metrics
 
 
 class LogError(Exception):
@@ -69,8 +69,10 @@ class RunLog:
     [s], positions and velocities (K+1, 2), clearance (K+1,) [m] (inf where the
     scenario has no obstacles), distance_to_goal (K+1,), mode_index (K+1,) int,
     goal (2,), obstacle_radii (N,), robot_radius, goal_tolerance, dt, and every
-    series. float32 precision (drawn geometry): obstacle_positions (K+1, N, 2),
-    forces, command, vo, sa points.
+    series; obstacle_initial_positions (N, 2) [m] (t = 0) and
+    obstacle_velocities (N, 2) [m/s] (None in logs written before they were
+    recorded). float32 precision (drawn geometry): obstacle_positions
+    (K+1, N, 2), forces, command, vo, sa points.
 
     series: path -> (steps (S,), values (S,)) for every ``series/...`` entity.
     forces: "attractive" | "repulsive" | "total" -> (steps (M,), origins (M, 2),
@@ -110,6 +112,8 @@ class RunLog:
     config_yaml: str
     collisions: list[tuple[int, str]] = ()  # (step, "collision with obstacle i ...") from events/collision
     scenario_yaml: str | None = None  # run/scenario: the scenario as simulated
+    obstacle_initial_positions: np.ndarray | None = None
+    obstacle_velocities: np.ndarray | None = None
 
     @property
     def n_steps(self) -> int:
@@ -328,6 +332,19 @@ def load_run(path: Path | str) -> RunLog:
         raise LogError(path, f"{R.OBSTACLES} must have {n_obs} points at each of frames 0..{n_steps}")
     obstacle_positions = obs_flat.reshape(n_steps + 1, n_obs, 2)
 
+    def exact_obstacles(component: str) -> np.ndarray | None:
+        found = store.static.get(R.OBSTACLES, {}).get(component)
+        if found is None:  # no obstacles, or a log written before it was recorded
+            return np.zeros((0, 2)) if n_obs == 0 else None
+        values = _flat(found)
+        if values.shape != (n_obs, 2):
+            raise LogError(path, f"{R.OBSTACLES}:{component} has {values.shape[0]} values for {n_obs} obstacles")
+        _readonly(values)
+        return values
+
+    initial_positions = exact_obstacles(R.INITIAL_POSITION)
+    obstacle_velocities = exact_obstacles(R.EXACT_VELOCITY)
+
     goal = _flat(_require(store.static.get(R.GOAL, {}).get(R.EXACT_POSITION), path, f"{R.GOAL}:{R.EXACT_POSITION}"))[0]
 
     # decisions
@@ -393,6 +410,8 @@ def load_run(path: Path | str) -> RunLog:
         config_yaml=config_yaml,
         collisions=collisions,
         scenario_yaml=_static_value(store, R.SCENARIO, "TextDocument:text"),
+        obstacle_initial_positions=initial_positions,
+        obstacle_velocities=obstacle_velocities,
     )
 
 
@@ -465,9 +484,19 @@ def _sa_frames(store: _Store) -> dict[int, SAFrame]:
     }
 
 
-def metrics_from_log(run: RunLog) -> dict:
+def metrics_from_log(run: RunLog, *, obstacle_metrics: bool = True) -> dict:
     """The metrics of a logged run; equal to metrics.json except
-    step_compute_us (wall clock, not logged), which is None."""
+    step_compute_us (wall clock, not logged), which is None. The metrics'
+    parameters are the log's own (run properties stopped_speed and
+    discomfort_distance), the obstacles its exact initial positions and
+    velocities; a log written before they were recorded gets None for the
+    keys that need them. ``obstacle_metrics=False`` leaves out min_ttc and
+    discomfort_time (None), which need the compiled collision-time kernel:
+    for readers that draw neither, such as the figures."""
+    obstacles = None
+    if obstacle_metrics and run.obstacle_initial_positions is not None and run.obstacle_velocities is not None:
+        obstacles = ObstacleDiscs(run.obstacle_initial_positions, run.obstacle_velocities, run.obstacle_radii,
+                                  run.robot_radius)
     return compute_metrics(
         planner=run.planner,
         scenario=run.scenario,
@@ -475,12 +504,22 @@ def metrics_from_log(run: RunLog) -> dict:
         outcome=run.outcome,
         dt=run.dt,
         positions=run.positions,
+        velocities=run.velocities,
         clearance=run.clearance,
         mode_index=run.mode_index,
         modes=run.modes,
         compute_us=None,
+        obstacles=obstacles,
         **_bound(run.properties),
+        **_metric_parameters(run.properties),
     )
+
+
+def _metric_parameters(properties: dict) -> dict:
+    """compute_metrics' parameters from a log's run properties (None where a
+    log written before they were recorded has none)."""
+    return {key: None if properties.get(key) is None else float(properties[key])
+            for key in ("stopped_speed", "discomfort_distance")}
 
 
 def _bound(properties: dict) -> dict:

@@ -53,7 +53,7 @@ Entity paths (the constants below; ``research.log.reader`` reads them back)
 | `run/config`                | TextDocument       | static               | the resolved config YAML (text/plain) |
 | `run/scenario`              | TextDocument       | static               | the scenario as simulated (a family's drawn layout included) |
 | `run/result`                | AnyValues          | static, at close     | outcome, steps, planner, scenario, seed, dt |
-| `__properties/run`          | recording property | static               | planner, scenario, seed, dt, modes (a,b), robot_radius, goal_tolerance, max_speed, max_accel, optimal_path_length (NaN: none), optimal_path_kind |
+| `__properties/run`          | recording property | static               | planner, scenario, seed, dt, modes (a,b), robot_radius, goal_tolerance, max_speed, max_accel, optimal_path_length (NaN: none), optimal_path_kind, stopped_speed, discomfort_distance (the metrics' parameters) |
 
 "Decision frames" are frames 0..K-1; the last frame K (no diagnostics) logs
 the world, `velocity/current`, `velocity/limits/accel` and the series but no
@@ -67,7 +67,9 @@ Precision: rerun stores 2D geometry as float32. So that metrics recomputed
 from the log equal those of the live episode, the exact float64 values ride
 along as extra components: `world/robot` has `time`, `position` and
 `velocity`; `world/goal` has `position`; `world/obstacles` (static) has
-`radius` and `from_wall`. Series are float64. Obstacle positions, forces,
+`radius`, `from_wall`, `initial_position` (the centres at t = 0) and
+`velocity` (constant), from which the metrics integrate the obstacles'
+exact positions. Series are float64. Obstacle positions, forces,
 cones and the other drawn geometry are float32.
 """
 
@@ -83,6 +85,7 @@ import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
 
+from research.config import MetricsConfig
 from research.world.scenario import Scenario
 
 # Timelines
@@ -133,6 +136,7 @@ EXACT_TIME = "time"
 EXACT_POSITION = "position"
 EXACT_VELOCITY = "velocity"
 EXACT_RADIUS = "radius"
+INITIAL_POSITION = "initial_position"
 FROM_WALL = "from_wall"
 FALLBACK = "fallback"
 
@@ -284,7 +288,9 @@ class Recorder:
 
     properties must hold ``planner``, ``seed`` and ``dt``; the recorder adds
     ``scenario``, ``modes``, ``robot_radius``, ``goal_tolerance``,
-    ``max_speed`` and ``max_accel`` from the scenario. ``chunk_steps`` frames
+    ``max_speed`` and ``max_accel`` from the scenario, and ``stopped_speed``
+    and ``discomfort_distance`` from ``metrics`` (the parameters the run's
+    metrics are computed with; None: the defaults). ``chunk_steps`` frames
     are buffered before their columns are sent (memory vs per-call cost).
     """
 
@@ -300,6 +306,7 @@ class Recorder:
         recording_id: str,
         application_id: str = "research",
         chunk_steps: int = 2000,
+        metrics: MetricsConfig | None = None,
     ) -> None:
         if chunk_steps < 1:
             raise ValueError(f"chunk_steps must be >= 1, got {chunk_steps}")
@@ -319,6 +326,7 @@ class Recorder:
         self._prev_mode = self.modes[0]  # the mode before the first decision
         self._visible: dict[str, bool] = {}
         self._open = True
+        self.metrics = metrics if metrics is not None else MetricsConfig()
 
         # send_properties=False: no wall-clock start time in the file.
         # batcher NEVER: logged (batched) data leaves only at our explicit
@@ -355,6 +363,8 @@ class Recorder:
             "goal_tolerance": float(scenario.goal_tolerance),
             "max_speed": float(scenario.max_speed),
             "max_accel": float(scenario.max_accel),
+            "stopped_speed": float(self.metrics.stopped_speed),
+            "discomfort_distance": float(self.metrics.discomfort_distance),
         }
         self.rec.send_recording_name(f"{props['planner']}/{scenario.name}/{props['seed']}")
         self.rec.send_property(PROPERTIES_NAME, _any_values(props))
@@ -389,6 +399,8 @@ class Recorder:
                     **{
                         EXACT_RADIUS: pa.array(sc.obstacle_radii, pa.float64()),
                         FROM_WALL: pa.array(sc.from_wall, pa.bool_()),
+                        INITIAL_POSITION: _vec2_column(sc.obstacle_centers),
+                        EXACT_VELOCITY: _vec2_column(sc.obstacle_velocities),
                     }
                 ),
                 static=True,
@@ -432,12 +444,14 @@ class Recorder:
     def for_run(
         cls, path: Path, *, scenario: Scenario, planner, seed: int, dt: float, config_yaml: str,
         scenario_yaml: str | None = None, chunk_steps: int = 2000, bound=None,
+        metrics: MetricsConfig | None = None,
     ) -> "Recorder":
         """The recorder of one run of ``planner`` (its name and modes), with the
         run properties and a recording id derived from the config text.
         ``bound``: the scenario's ``research.episode.metrics.PathBound``, logged as
         the properties optimal_path_length (NaN: none) and optimal_path_kind,
-        and drawn at ``world/optimal_path``."""
+        and drawn at ``world/optimal_path``. ``metrics``: the parameters the
+        run's metrics are computed with (None: the defaults)."""
         props = {"planner": planner.name, "scenario": scenario.name, "seed": seed, "dt": dt}
         if bound is not None:
             props["optimal_path_length"] = math.nan if bound.length is None else float(bound.length)
@@ -451,6 +465,7 @@ class Recorder:
             scenario_yaml=scenario_yaml,
             recording_id=recording_id_for(config_yaml),
             chunk_steps=chunk_steps,
+            metrics=metrics,
         )
         if bound is not None and len(bound.waypoints) >= 2:
             recorder.rec.log(

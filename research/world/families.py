@@ -11,7 +11,14 @@ kind so that a planner can be measured over seeds, not on one picture:
 - ``traps``: a U of walls or a wall with a narrow gap between start and goal
   (section 3.2.3's local minimum, narrow passage);
 - ``corridor``: two parallel walls between start and goal with static discs
-  or one moving disc inside.
+  or one moving disc inside;
+- ``symmetric_trap``: the paper's 5.1 drawn (``conf/scenario/two_static.yaml``):
+  two equal static discs mirrored about the start-goal line in front of the
+  goal, closer together than the robot is wide, so that on the line the
+  attraction and the two repulsions balance (section 3.2.3's local minimum);
+- ``passing_disc``: the paper's 5.2 drawn (``conf/scenario/static_and_moving.yaml``):
+  two static discs beside the line, one each side, and a larger disc timed
+  to cross it while the robot travels.
 
 Everything is drawn from one ``np.random.default_rng(seed)``, so a family and
 a seed name one scenario. A drawn layout that breaks an invariant is rejected
@@ -48,7 +55,7 @@ from research.config import (  # FamilyConfig: the schema lives with the others
 )
 from research.world.scenario import Scenario, ScenarioError, build_scenario
 
-FAMILIES = ("random_clutter", "crossing", "crowd", "traps", "corridor")
+FAMILIES = ("random_clutter", "crossing", "crowd", "traps", "corridor", "symmetric_trap", "passing_disc")
 
 
 class InfeasibleFamily(ConfigError):
@@ -104,6 +111,34 @@ CORRIDOR_SPAN = (0.4, 0.6)
 CORRIDOR_MAX_TURN = math.radians(5.0)
 CORRIDOR_OFFSET = 0.2
 CORRIDOR_MAX_DISCS = 3
+
+# symmetric_trap (two_static: the pair's midpoint at 0.58 of the segment, a
+# free width of 0.21 m between the disc surfaces, radius 0.6 m): where the
+# midpoint of the pair sits along the segment (fraction of its length, in
+# front of the goal), and the free width between the two surfaces (fraction
+# of the robot's diameter). Narrower than the robot, so that the straight
+# line is blocked and the robot, pulled straight at the pair, stops on it.
+SYMMETRIC_SPAN = (0.5, 0.7)
+SYMMETRIC_GAP = (0.0, 0.9)
+
+# passing_disc (static_and_moving: static discs of 0.6 m at 0.25 and 0.44 of
+# the segment, 1.0 m of free space between each surface and the robot on the
+# line; a disc of 0.8 m crossing at 0.56, 0.75 s after the robot would get
+# there at max_speed). The static discs' places along the segment (fraction
+# of its length), one either side, and the free space [m] between a disc's
+# surface and the robot on the line: near enough to slow the robot, never
+# blocking it.
+PASSING_STATIC_SPAN = (0.15, 0.5)
+PASSING_LATERAL = (0.3, 1.2)  # [m]
+# Where the moving disc crosses the segment (fraction of its length), its
+# radius (fraction of radius_max: larger than the static discs, as there),
+# and when: the robot's arrival there at max_speed from rest plus a delay
+# drawn in PASSING_DELAY [s]. Mostly after it: the static discs' repulsion
+# slows IAPF below max_speed before it gets there.
+PASSING_SPAN = (0.45, 0.7)
+PASSING_RADIUS = (1.0, 4.0 / 3.0)
+PASSING_DELAY = (-1.0, 3.0)  # [s]
+PASSING_MAX_ANGLE = CROSSING_MAX_ANGLE  # [rad] velocity direction off the line's normal
 
 
 # --------------------------------------------------------------------------
@@ -434,12 +469,63 @@ def _draw_corridor(fam: FamilyConfig, rng: np.random.Generator) -> _Layout:
     return layout
 
 
+def _draw_symmetric_trap(fam: FamilyConfig, rng: np.random.Generator) -> _Layout:
+    """Two discs of one radius, mirror images of each other about the
+    start-goal line: on the line their lateral repulsions cancel and the
+    pull points straight at the pair, so IAPF's forces balance in front of
+    it. Start and goal (and so the line's length and direction) are drawn
+    as for every family."""
+    start, goal = _start_goal(fam, rng)
+    length, e, n = _frame(start, goal)
+    layout = _Layout(start, goal)
+    along = rng.uniform(*SYMMETRIC_SPAN) * length
+    gap = rng.uniform(*SYMMETRIC_GAP) * 2.0 * fam.robot_radius  # [m] free width between the surfaces
+    radius = float(rng.uniform(fam.radius_min, fam.radius_max))
+    middle = start + along * e
+    offset = (radius + gap / 2.0) * n  # [m] from the line to either centre
+    layout.discs = [(middle + offset, radius, np.zeros(2)), (middle - offset, radius, np.zeros(2))]
+    layout.detail = (f"two discs of {radius:.2f} m mirrored about the line {along:.2f} m from the start "
+                     f"({along / length:.2f} of it), {gap:.2f} m apart")
+    return layout
+
+
+def _draw_passing_disc(fam: FamilyConfig, rng: np.random.Generator) -> _Layout:
+    """Two static discs beside the start-goal line, one either side, and one
+    disc crossing it around the time the robot gets there."""
+    start, goal = _start_goal(fam, rng)
+    length, e, n = _frame(start, goal)
+    layout = _Layout(start, goal)
+    side = float(rng.choice([-1.0, 1.0]))
+    for frac, s in zip(rng.uniform(*PASSING_STATIC_SPAN, size=2), (side, -side)):
+        radius = float(rng.uniform(fam.radius_min, fam.radius_max))
+        lateral = radius + fam.robot_radius + rng.uniform(*PASSING_LATERAL)
+        layout.discs.append((start + frac * length * e + s * lateral * n, radius, np.zeros(2)))
+    frac = rng.uniform(*PASSING_SPAN)
+    radius = float(rng.uniform(*PASSING_RADIUS) * fam.radius_max)
+    speed = rng.uniform(fam.speed_min, fam.speed_max)
+    heading = float(rng.choice([-1.0, 1.0])) * rotate(n, rng.uniform(-PASSING_MAX_ANGLE, PASSING_MAX_ANGLE))
+    t_cross = arrival_time(frac * length, fam.max_speed, fam.max_accel) + rng.uniform(*PASSING_DELAY)
+    if not t_cross > 0.0:
+        raise _Rejected("the passing disc would cross before the start")
+    velocity = speed * heading
+    center0 = start + frac * length * e - velocity * t_cross
+    points, gaps = _keep_clear(fam, layout)
+    if _first_fit(center0[None, :], np.array([radius]), points, gaps) is None:
+        raise _Rejected("no room for the passing disc at t = 0")
+    layout.discs.append((center0, radius, velocity))
+    layout.detail = (f"two static discs beside the line, one of {radius:.2f} m crossing it at {frac:.2f} of it "
+                     f"at {speed:.2f} m/s, t = {t_cross:.1f} s")
+    return layout
+
+
 _DRAWERS: dict[str, Callable[[FamilyConfig, np.random.Generator], _Layout]] = {
     "random_clutter": _draw_random_clutter,
     "crossing": _draw_crossing,
     "crowd": _draw_crowd,
     "traps": _draw_traps,
     "corridor": _draw_corridor,
+    "symmetric_trap": _draw_symmetric_trap,
+    "passing_disc": _draw_passing_disc,
 }
 
 

@@ -165,7 +165,7 @@ def test_aggregation_computes_the_rates_and_spreads_by_hand(sweep_dir):
     rows = {(r["family"], r["planner"]): r for r in table(collect(sweep_dir))}
     a = rows[("crowd", "a")]
     assert a["runs"] == 4 and a["incomplete"] == 0
-    assert a["reached_rate"] == 0.75 and a["collision_rate"] == 0.25 and a["stuck_rate"] == 0.0
+    assert a["success_rate"] == 0.75 and a["collision_rate"] == 0.25 and a["stuck_rate"] == 0.0
     assert a["path_length_ratio_median"] == pytest.approx(1.2)
     assert a["path_length_ratio_q25"] == pytest.approx(1.1) and a["path_length_ratio_q75"] == pytest.approx(1.3)
     assert a["time_ratio_median"] == pytest.approx(3.0)
@@ -181,18 +181,22 @@ def test_aggregation_writes_csv_markdown_and_plots_and_names_incomplete_runs(swe
     rows, sweep, out = aggregate(sweep_dir, tmp_path / "agg")
     with open(out / "table.csv") as f:
         parsed = list(csv.DictReader(f))
-    assert len(parsed) == len(rows) == 4
-    assert float(parsed[0]["reached_rate"]) == rows[0]["reached_rate"]
+    assert len(parsed) == len(rows) == 4 + 2  # and a row per planner over both families pooled
+    assert float(parsed[0]["success_rate"]) == rows[0]["success_rate"]
     md = (out / "table.md").read_text()
     assert "3 incomplete run(s)" in md
     assert "`stray`: no metrics.json" in md
     assert "`crowd/b/seed_1`: no metrics.json: the episode was interrupted" in md
     assert "`traps/a/seed_0`: unreadable metrics.json" in md
-    assert "| crowd | a | 4 | 75% | 25% | 0% | 0% | 1.20 [1.10, 1.30] | 3.00 [2.50, 3.50] |" in md
+    # Wilson 95 % of 3/4, 1/4 and 0/4 by hand: centre (p + z^2/2n) / (1 + z^2/n), z = 1.96
+    assert "| crowd | a | 4 | 75% (30–95) | 25% (5–70) | 0% (0–49) | 0% (0–49) | – | 1.20 [1.10, 1.30] " \
+           "| 3.00 [2.50, 3.50] |" in md
     pivot = (out / "pivot.md").read_text().splitlines()
-    assert pivot[0] == "| planner | crowd | traps |"
-    assert pivot[2] == "| a | 75% · 3.00 (25% coll.) | – |"
-    assert pivot[3] == "| b | 0% · – | 0% · – |"
+    assert pivot[0] == "| planner | crowd | traps | all |"
+    # bold: the best of the family and those not significantly below it (one
+    # discordant pair of crowd: McNemar p = 1)
+    assert pivot[2] == "| a | **75% (30–95)** · 3.00 (25% coll.) | – | **75% (30–95)** · 3.00 (25% coll.) |"
+    assert pivot[3] == "| b | **0% (0–79)** · – | **0% (0–79)** · – | **0% (0–66)** · – |"  # Wilson 0/2
     for name in ("outcomes.png", "ratios.png"):
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -235,9 +239,18 @@ def test_benchmark_sweep_reports_progress_and_names_the_failed_job(tmp_path):
     assert all("sim.dt must be > 0" in m["error"] for m in markers.values() if m["status"] != "ok")
     out = r.stdout + r.stderr
     assert "[progress] 4/4 jobs done" in out
-    rows, swept, _ = aggregate(sweep, plots=False)
+    rows, swept, out = aggregate(sweep, plots=False)
     assert len(swept.runs) == 2 and sum(row["incomplete"] for row in rows) == 2
     assert all("failed: ConfigError: sim.dt must be > 0" in i.reason for i in swept.incomplete)
+    # the tidy table: a row per planned job, the failed ones marked, with their overrides
+    import pandas as pd
+
+    episodes = pd.read_parquet(out / "episodes.parquet")
+    assert len(episodes) == total == 4
+    assert sorted(episodes["status"]) == ["complete", "complete", "failed", "failed"]
+    failed = episodes[episodes["status"] == "failed"]
+    assert list(failed["sim.dt"]) == [-1, -1] and failed["outcome"].isna().all()
+    assert set(episodes["planner"]) == {"iapf", "iapf_mvvo"} and set(episodes["family"]) == {"crowd"}
 
 
 @pytest.mark.parametrize("family", ["random_clutter", "traps", "corridor"])

@@ -327,7 +327,7 @@ def test_metrics_from_the_log_equal_the_episode_metrics(scripted):
     ep, _, _, log = scripted
     from_log = metrics_from_log(log)
     assert from_log["step_compute_us"] is None
-    assert without_compute(from_log) == without_compute(episode_metrics(ep))
+    assert without_compute(from_log) == without_compute(episode_metrics(ep, scenario=make_scenario()))
     assert from_log["mode_switches"] == 2 and from_log["min_clearance"] is not None
 
 
@@ -336,7 +336,8 @@ def test_metrics_without_obstacles_keep_infinite_clearance(tmp_path):
     log = load_run(path)
     assert np.all(np.isinf(log.clearance)) and log.obstacle_positions.shape == (ep.steps + 1, 0, 2)
     assert R.SERIES_CLEARANCE not in log.series
-    assert without_compute(metrics_from_log(log)) == without_compute(episode_metrics(ep))
+    assert without_compute(metrics_from_log(log)) == without_compute(
+        episode_metrics(ep, scenario=make_scenario(obstacles=False)))
     assert metrics_from_log(log)["min_clearance"] is None
 
 
@@ -351,7 +352,7 @@ def test_an_iapf_episode_round_trips_with_its_metrics(tmp_path):
     repulsive = f32([f.diagnostics.forces.repulsive for f in frames[:-1]])
     np.testing.assert_array_equal(log.forces["repulsive"][2], repulsive)
     assert log.vo == {} and log.sa == {} and log.events == []
-    assert without_compute(metrics_from_log(log)) == without_compute(episode_metrics(ep))
+    assert without_compute(metrics_from_log(log)) == without_compute(episode_metrics(ep, scenario=make_scenario()))
 
 
 # --------------------------------------------------------------------------
