@@ -1,4 +1,4 @@
-"""``python -m research.compare BEFORE AFTER [--tolerance 1e-9]``: do two sweeps
+"""``python -m research.diff BEFORE AFTER [--tolerance 1e-9]``: do two sweeps
 hold the same results, run by run?
 
 Every ``metrics.json`` under BEFORE is paired with the one at the same path
@@ -80,7 +80,7 @@ def compare(before: Path, after: Path, tolerance: float) -> tuple[dict[str, list
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m research.compare", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m research.diff", description=__doc__.split("\n\n")[0])
     parser.add_argument("before", type=Path)
     parser.add_argument("after", type=Path)
     parser.add_argument("--tolerance", type=float, default=1e-9, help="for floats, absolute or relative (default 1e-9)")

@@ -1,8 +1,8 @@
-"""research.compare: two sweeps' metrics.json compared run by run."""
+"""research.diff: two sweeps' metrics.json compared run by run."""
 
 import json
 
-from research.compare import compare, main
+from research.diff import compare, main
 
 
 def write(root, run, **metrics):
