@@ -15,4 +15,11 @@ imports of every module here).
 | fig09_11_trajectories     | 9, 11   | paper_5_1, paper_5_2: iapf, iapf_sa, iapf_mvvo, every seed |
 | fig10_12_bars             | 10, 12  | the same |
 | gallery_overview          | (extra) | gallery/*/* |
+
+Every PNG carries a stamp (``stamp``): the commit and a digest of the code
+that drew it, and the digest of each log it read. ``python -m paper_figures
+--check [docs/figures]`` (``freshness``) redraws every figure and compares
+its pixels with the committed copy: fresh, stale (and, from the stamps,
+whether other code or other logs drew it), missing; ``--update DIR``
+refreshes the stale copies.
 """

@@ -29,7 +29,7 @@ from matplotlib.axes import Axes
 from matplotlib.patches import Circle, Polygon, Rectangle
 
 from paper_figures import style
-from paper_figures.sources import Made, Runs, Skipped, first_event
+from paper_figures.sources import Made, Runs, Skipped, drawn, first_event
 from research.log.reader import RunLog, VOFrame
 
 EXPERIMENT = "paper_5_1"
@@ -325,6 +325,7 @@ def fig3(s: Step) -> Made:
     return Made(NAMES[2], fig)
 
 
+@drawn
 def make(runs: Runs) -> list[Made | Skipped]:
     s = find_step(runs)
     if isinstance(s, str):

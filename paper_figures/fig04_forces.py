@@ -19,7 +19,7 @@ import numpy as np
 from matplotlib.axes import Axes
 
 from paper_figures import style
-from paper_figures.sources import Made, Runs, Skipped, outcome_text
+from paper_figures.sources import Made, Runs, Skipped, drawn, outcome_text
 from research.log.reader import RunLog
 
 EXPERIMENT = "paper_5_1"
@@ -77,6 +77,7 @@ def scene(ax: Axes, run: RunLog, step: int) -> None:
     style.draw_robot(ax, run.positions[step], run.robot_radius, style.colour(run.planner), label="robot")
 
 
+@drawn
 def make(runs: Runs) -> list[Made | Skipped]:
     found, note = runs.experiment(EXPERIMENT, PLANNER)
     if not found:

@@ -27,7 +27,7 @@ from matplotlib.axes import Axes
 from matplotlib.patches import Circle, Rectangle
 
 from paper_figures import style
-from paper_figures.sources import Made, Runs, Skipped, outcome_text
+from paper_figures.sources import Made, Runs, Skipped, drawn, outcome_text
 from research.log.reader import RunLog
 
 KINDS = ("attractive", "repulsive", "total")
@@ -134,6 +134,7 @@ def empty_figure(name: str, title: str, notes: list[str], figsize=(8, 4)) -> Mad
 # --------------------------------------------------------------------------
 
 
+@drawn
 def fig5(runs: Runs) -> Made:
     name, scenario = "fig05_gravity_imbalance", "gravity_imbalance"
     title = "Fig. 5  Gravity imbalance problem (gallery: gravity_imbalance)"
@@ -240,6 +241,7 @@ def fig5(runs: Runs) -> Made:
 # --------------------------------------------------------------------------
 
 
+@drawn
 def fig6(runs: Runs) -> Made:
     name, scenario = "fig06_local_minimum", "local_minimum"
     title = "Fig. 6  Local minimum problem (gallery: local_minimum): forces at the final step"
@@ -363,6 +365,7 @@ def zoom_at(ax: Axes, run: RunLog, n: int, other: int, label: str, other_label: 
                  fontsize=9)
 
 
+@drawn
 def fig7(runs: Runs) -> Made:
     name, scenario = "fig07_oscillation", "oscillation"
     title = "Fig. 7  Local oscillation problem (gallery: oscillation)"

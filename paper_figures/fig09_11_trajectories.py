@@ -26,7 +26,7 @@ from matplotlib.patches import Circle
 
 from paper_figures import style
 from paper_figures.sources import (
-    Made, Runs, Skipped, moving_obstacles, outcome_text, representative, same_episode,
+    Made, Runs, Skipped, drawn, moving_obstacles, outcome_text, representative, same_episode,
 )
 from research.log.reader import RunLog
 
@@ -228,6 +228,7 @@ def scene_legend(fig, axes: list[Axes], has_sa: bool, has_stuck: bool, has_switc
     return fig.legend(handles, labels, loc="lower center", ncol=3, frameon=False, bbox_to_anchor=(0.5, 0.0))
 
 
+@drawn
 def trajectories(runs: Runs, name: str, experiment: str, title: str) -> Made | Skipped:
     found = {p: runs.experiment(experiment, p) for p in PLANNERS}
     present = [r for p in PLANNERS for r in found[p][0]]

@@ -19,7 +19,7 @@ from matplotlib.axes import Axes
 from matplotlib.patches import Patch
 
 from paper_figures import style
-from paper_figures.sources import Made, Runs, Skipped, metrics, same_episode
+from paper_figures.sources import Made, Runs, Skipped, drawn, metrics, same_episode
 from research.log.reader import RunLog
 
 PLANNERS = ("iapf", "iapf_sa", "iapf_mvvo")
@@ -105,6 +105,7 @@ def bar_panel(ax: Axes, key: str, title: str, unit: str, found: dict[str, tuple[
     ax.grid(axis="x", visible=False)
 
 
+@drawn
 def bars(runs: Runs, name: str, experiment: str, title: str) -> Made | Skipped:
     found = {p: runs.experiment(experiment, p) for p in PLANNERS}
     if not any(found[p][0] for p in PLANNERS):

@@ -11,13 +11,14 @@ import numpy as np
 from matplotlib.transforms import offset_copy
 
 from paper_figures import style
-from paper_figures.sources import Made, Runs, Skipped, outcome_text
+from paper_figures.sources import Made, Runs, Skipped, drawn, outcome_text
 
 NAME = "gallery_overview"
 SCENARIOS = ("gravity_imbalance", "local_minimum", "oscillation", "narrow_corridor", "goal_near_obstacle", "u_trap")
 PLANNERS = ("apf", "iapf", "iapf_sa", "iapf_mvvo", "vo_tg", "vo_mv")
 
 
+@drawn
 def make(runs: Runs) -> list[Made | Skipped]:
     if not (runs.root / "gallery").is_dir():
         return [Skipped(NAME, f"no {runs.root / 'gallery'} folder")]

@@ -5,17 +5,25 @@ returns a note for it ("missing: paper_5_1/iapf_sa (no log)"), the figure
 draws the note, and ``python -m paper_figures`` prints it. ``load_run``'s
 ``LogError`` (a truncated or unfinished file) is caught here and reported as
 a warning naming the path.
+
+``Runs`` also notes which logs each figure read: a function decorated with
+``drawn`` gives each ``Made`` it returns the logs loaded while it ran, by
+path and digest (``paper_figures.stamp``), for the figure's stamp.
 """
 
 from __future__ import annotations
 
+import functools
 import warnings
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
 
+from paper_figures.stamp import log_digest
 from research.log.reader import LogError, RunLog, find_runs, load_run, metrics_from_log
 
 LOG_NAME = "episode.rrd"
@@ -23,11 +31,13 @@ LOG_NAME = "episode.rrd"
 
 @dataclass
 class Made:
-    """A rendered figure, and what it had to leave out."""
+    """A rendered figure, what it had to leave out, and the logs it read
+    (path under the runs root -> digest; None until ``drawn`` sets it)."""
 
     name: str
     fig: Figure
     notes: list[str] = field(default_factory=list)
+    logs: dict[str, str] | None = None
 
 
 @dataclass
@@ -45,6 +55,8 @@ class Runs:
     def __init__(self, root: Path | str) -> None:
         self.root = Path(root)
         self._cache: dict[Path, RunLog | LogError] = {}
+        self._digests: dict[Path, str] = {}
+        self._reading: list[dict[str, str]] = []  # the open ``reading`` scopes
         self.problems: list[str] = []  # every unreadable log, for the final report
 
     def load(self, path: Path) -> RunLog | None:
@@ -59,7 +71,24 @@ class Runs:
                 warnings.warn(message, stacklevel=2)
                 self.problems.append(message)
         found = self._cache[path]
+        if self._reading:
+            if path not in self._digests:
+                self._digests[path] = "unreadable" if isinstance(found, LogError) else log_digest(found)
+            name = path.relative_to(self.root).as_posix() if path.is_relative_to(self.root) else str(path)
+            for scope in self._reading:
+                scope[name] = self._digests[path]
         return None if isinstance(found, LogError) else found
+
+    @contextmanager
+    def reading(self) -> Iterator[dict[str, str]]:
+        """Every log loaded inside the block (cached or not): path under the
+        root -> digest of its data."""
+        scope: dict[str, str] = {}
+        self._reading.append(scope)
+        try:
+            yield scope
+        finally:
+            self._reading.pop()  # scopes nest: this one is the last open
 
     def _folder_runs(self, folder: Path, what: str) -> tuple[list[RunLog], str | None]:
         paths = find_runs(folder) if folder.is_dir() else []
@@ -83,6 +112,22 @@ class Runs:
         """runs/gallery/<scenario>/<planner>/episode.rrd, or None and a note."""
         runs, note = self._folder_runs(self.root / "gallery" / scenario / planner, f"{scenario}/{planner}")
         return (runs[0] if runs else None), note
+
+
+def drawn(make: Callable) -> Callable:
+    """Decorates a figure function ``(runs, ...) -> Made | Skipped | list``:
+    each ``Made`` it returns without logs gets the logs it read."""
+
+    @functools.wraps(make)
+    def wrapper(runs: Runs, *args, **kwargs):
+        with runs.reading() as read:
+            result = make(runs, *args, **kwargs)
+        for made in result if isinstance(result, list) else [result]:
+            if isinstance(made, Made) and made.logs is None:
+                made.logs = dict(read)
+        return result
+
+    return wrapper
 
 
 # --------------------------------------------------------------------------

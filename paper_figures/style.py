@@ -238,14 +238,18 @@ def missing_note(ax: Axes, text: str, *, y: float = 0.5, fontsize: float = 9) ->
             bbox=dict(boxstyle="round,pad=0.4", facecolor="#fff3f3", edgecolor=MISSING, lw=1))
 
 
-def save(fig: Figure, out_dir: Path, name: str) -> list[Path]:
-    """name.png (DPI) and name.pdf in out_dir; the written paths."""
+def save(fig: Figure, out_dir: Path, name: str, *, stamp: dict[str, str] | None = None,
+         formats: tuple[str, ...] = ("png", "pdf")) -> list[Path]:
+    """name.png (DPI) and name.pdf in out_dir; the written paths. The PNG
+    carries stamp as text chunks (``paper_figures.stamp``) and no Software
+    chunk: its bytes change only with its pixels and its stamp."""
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
-    for ext in ("png", "pdf"):
+    for ext in formats:
         path = out_dir / f"{name}.{ext}"
         tmp = path.with_name(path.name + ".partial")
-        fig.savefig(tmp, dpi=DPI, bbox_inches="tight", format=ext)
+        metadata = {"Software": None, **(stamp or {})} if ext == "png" else None
+        fig.savefig(tmp, dpi=DPI, bbox_inches="tight", format=ext, metadata=metadata)
         tmp.replace(path)
         paths.append(path)
     plt.close(fig)

@@ -46,6 +46,13 @@ def run(cfg: RunConfig, out_dir: Path, config_yaml: str) -> dict:
     """Simulate one episode, write its log and metrics into ``out_dir``, and
     return the metrics. Nothing is written that looks like a result unless the
     episode finished: files are written under temporary names and renamed."""
+    return run_episode(cfg, out_dir, config_yaml)[0]
+
+
+def run_episode(cfg: RunConfig, out_dir: Path, config_yaml: str):
+    """``run``, returning the ``research.episode.simulate.Episode`` too: what
+    the summary line tells beyond the metrics (the collision's obstacle, the
+    distance left to the goal)."""
     from research.episode.rundir import claim
     from research.episode.simulate import check_time_step, step_count
     from research.planners import build_planner
@@ -68,7 +75,7 @@ def run(cfg: RunConfig, out_dir: Path, config_yaml: str) -> dict:
         return _run_claimed(cfg, scenario_cfg, scenario, planner, out_dir, config_yaml)
 
 
-def _run_claimed(cfg: RunConfig, scenario_cfg, scenario, planner, out_dir: Path, config_yaml: str) -> dict:
+def _run_claimed(cfg: RunConfig, scenario_cfg, scenario, planner, out_dir: Path, config_yaml: str):
     """``run`` once the run directory is this run's alone. It records its
     job first (job.json: research.episode.rundir), and last, once its log has
     been read back and agrees with the episode, metrics.json with the
@@ -132,7 +139,7 @@ def _run_claimed(cfg: RunConfig, scenario_cfg, scenario, planner, out_dir: Path,
         verify_log(log_path, metrics)  # a disk that filled under rerun's writer leaves a short log
     write_text_atomic(out_dir / "config.yaml", config_yaml)
     write_json_atomic(out_dir / "metrics.json", {**metrics, **fingerprint(log_path, config_yaml, metrics)})
-    return metrics
+    return metrics, episode
 
 
 # The compiled kernels (numba, ``cache=True``) live in research/maths. Each
@@ -306,14 +313,39 @@ def warm_up() -> None:
     import research.world.scenario  # noqa: F401
 
 
-def summary_line(m: dict) -> str:
-    t = f"{m['time_to_goal']:.2f} s" if m["time_to_goal"] is not None else f"(ran {m['sim_time']:.2f} s)"
+# what a path_length_ratio divides by, by ``optimal_path_kind`` (research.episode.metrics.PathBound)
+BOUND_NAME = {"shortest_path": "the shortest path", "straight_line": "the straight line"}
+
+
+def summary_line(m: dict, *, collision: tuple[int, int, str] | None = None,
+                 distance_left: float | None = None) -> str:
+    """The line a run prints: what matters for its outcome.
+
+    reached: time, path and its ratio to the bound, named by its kind;
+    collision: when, with which obstacle, the overlap (``collision``, the
+    episode's (step, obstacle index, text); without it, what the metrics
+    say); stuck and timeout: the time it ran and ``distance_left`` [m] to the
+    goal at the last frame. Each line ends with the mode switches, after the
+    min clearance for all but a collision (its overlap says more)."""
+    head = f"{m['planner']} on {m['scenario']} (seed {m['seed']}): "
+    path = f"path {m['path_length']:.2f} m"
     clear = "n/a" if m["min_clearance"] is None else f"{m['min_clearance']:.3f} m"
-    ratio = "" if m.get("path_length_ratio") is None else f" ({m['path_length_ratio']:.2f} x the shortest)"
-    return (
-        f"{m['planner']} on {m['scenario']} (seed {m['seed']}): {m['outcome']}, time {t}, "
-        f"path {m['path_length']:.2f} m{ratio}, min clearance {clear}, mode switches {m['mode_switches']}"
-    )
+    tail = f"min clearance {clear}, mode switches {m['mode_switches']}"
+    outcome = m["outcome"]
+    if outcome == "reached":
+        kind = m.get("optimal_path_kind")
+        bound = BOUND_NAME.get(kind) or (f"the {kind.replace('_', ' ')} bound" if kind else "the bound")
+        ratio = "" if m.get("path_length_ratio") is None else f" ({m['path_length_ratio']:.2f} x {bound})"
+        return head + f"reached, time {m['time_to_goal']:.2f} s, {path}{ratio}, {tail}"
+    if outcome == "collision":
+        if collision is not None:  # "collision with obstacle 1 (radius ..) during step ..: overlap .. m, .."
+            what = collision[2]
+        else:
+            overlap = "" if m["min_clearance"] is None else f", overlap {-m['min_clearance']:.4f} m"
+            what = f"collision at {m['sim_time']:.2f} s (frame {m['collision_step']}){overlap}"
+        return head + f"{what}; {path}, mode switches {m['mode_switches']}"
+    left = "" if distance_left is None else f", {distance_left:.2f} m from the goal"
+    return head + f"{outcome} after {m['sim_time']:.2f} s{left}, {path}, {tail}"
 
 
 def remove_if_only_hydra(out_dir: Path) -> None:
@@ -341,7 +373,7 @@ def main(cfg: DictConfig) -> None:
     logged.output_dir = None
     try:
         typed = to_run_config(cfg)
-        metrics = run(typed, out_dir, OmegaConf.to_yaml(logged, resolve=True))
+        metrics, episode = run_episode(typed, out_dir, OmegaConf.to_yaml(logged, resolve=True))
     except ConfigError as err:
         if full_error() or HydraConfig.get().mode == RunMode.MULTIRUN:
             # in a sweep, a failed job is Hydra's to record (the sweep goes
@@ -366,7 +398,8 @@ def main(cfg: DictConfig) -> None:
         print(f"error: cannot write {what}: {getattr(err, 'strerror', None) or err} "
               f"(the run is incomplete; nothing in {out_dir} counts as a result)", file=sys.stderr)
         sys.exit(1)
-    print(summary_line(metrics))
+    print(summary_line(metrics, collision=episode.collision,
+                       distance_left=float(episode.distance_to_goal[-1])))
     if typed.log.enabled:
         log = out_dir / typed.log.filename
         viewer = Path(sys.executable).parent / "rerun"  # the viewer installed next to this Python

@@ -8,8 +8,6 @@ from __future__ import annotations
 import ast
 import json
 import shutil
-import subprocess
-import sys
 import warnings
 from pathlib import Path
 
@@ -21,37 +19,11 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from matplotlib.image import imread  # noqa: E402
 from matplotlib.text import Text  # noqa: E402
-from omegaconf import OmegaConf  # noqa: E402
 
-from tests.conftest import ROOT, compose_run  # noqa: E402
+from tests.conftest import ROOT  # noqa: E402
+from tests.paper_figures.figure_runs import DRAWN, SKIPPED, cli, runs_root  # noqa: E402,F401  (fixtures)
 
 FIGURES = ROOT / "paper_figures"
-
-# The runs the figures need, laid out like runs/, kept short.
-RUNS = {
-    "paper_5_1/iapf/seed_0": ["scenario=two_static", "planner=iapf", "seed=0"],
-    "paper_5_1/iapf_mvvo/seed_0": ["scenario=two_static", "planner=iapf_mvvo", "seed=0"],
-    "paper_5_1/iapf_sa/seed_0": ["scenario=two_static", "planner=iapf_sa", "seed=0", "scenario.max_time=40"],
-    "paper_5_1/iapf_sa/seed_1": ["scenario=two_static", "planner=iapf_sa", "seed=1", "scenario.max_time=40"],
-    "gallery/gravity_imbalance/apf": ["scenario=gravity_imbalance", "planner=apf"],
-    "gallery/gravity_imbalance/iapf": ["scenario=gravity_imbalance", "planner=iapf", "scenario.max_time=20"],
-}
-DRAWN = (
-    "fig01_vo_regions", "fig02_rav", "fig03_tg_mv", "fig04_forces", "fig05_gravity_imbalance",
-    "fig06_local_minimum", "fig07_oscillation", "fig09_trajectories_5_1", "fig10_metrics_5_1", "gallery_overview",
-)
-SKIPPED = ("fig11_trajectories_5_2", "fig12_metrics_5_2")  # no paper_5_2 logs in this tree
-
-
-@pytest.fixture(scope="module")
-def runs_root(tmp_path_factory) -> Path:
-    from research.run import run  # the test makes the logs; the figure code never imports this
-
-    root = tmp_path_factory.mktemp("runs")
-    for sub, overrides in RUNS.items():
-        composed, cfg = compose_run(overrides)
-        run(cfg, root / sub, OmegaConf.to_yaml(composed, resolve=True))
-    return root
 
 
 def texts(fig) -> str:
@@ -62,24 +34,9 @@ def texts(fig) -> str:
 # every figure, through the command line
 # --------------------------------------------------------------------------
 
-# Runs the CLI in a fresh interpreter and reports which research modules it loaded.
-CLI = """
-import json, sys
-from paper_figures.__main__ import main
-rc = main(["--runs", sys.argv[1], "--out", sys.argv[2]])
-print("MODULES " + json.dumps(sorted(m for m in sys.modules if m.split(".")[0] == "research")))
-sys.exit(rc)
-"""
+# Which research modules the CLI loaded (figure_runs.CLI prints them).
 FORBIDDEN_AT_RUNTIME = ("research.planners", "research.episode.simulate", "research.maths", "research.run",
                         "research.world.dynamics", "research.maths.stuck")
-
-
-@pytest.fixture(scope="module")
-def cli(runs_root, tmp_path_factory):
-    out = tmp_path_factory.mktemp("figures")
-    done = subprocess.run([sys.executable, "-c", CLI, str(runs_root), str(out)], cwd=ROOT, capture_output=True,
-                          text=True, timeout=300)
-    return done, out
 
 
 def test_every_figure_is_written_as_png_and_pdf(cli):
