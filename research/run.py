@@ -404,7 +404,8 @@ def main(cfg: DictConfig) -> None:
         log = out_dir / typed.log.filename
         viewer = Path(sys.executable).parent / "rerun"  # the viewer installed next to this Python
         viewer_cmd = shlex.quote(os.path.relpath(viewer)) if viewer.exists() else "rerun"
-        print(f"log: {log}\nopen it with: {viewer_cmd} {shlex.quote(os.path.relpath(log))}")
+        # the viewer serves on 0.0.0.0 unless told otherwise: this one on loopback only
+        print(f"log: {log}\nopen it with: {viewer_cmd} --bind 127.0.0.1 {shlex.quote(os.path.relpath(log))}")
     sys.stdout.flush()
 
 

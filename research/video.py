@@ -10,8 +10,7 @@ Each frame is drawn headless (matplotlib Agg) from the log alone
 - the map at that step: the obstacles where they are then (wall discs
   darker), the goal and its tolerance disc, the start, the robot, its path so
   far (never later steps), the shortest path when the scene has one
-  (``optimal_path_kind`` shortest_path; drawn from ``RunLog.optimal_path``,
-  which the reader does not return yet), the potential field's forces at the
+  (``optimal_path_kind`` shortest_path; drawn from ``RunLog.optimal_path``), the potential field's forces at the
   robot on the steps that computed them (F_att, F_rep, F, drawn to one scale
   per frame: their directions and ratios, not magnitudes) and the SA
   waypoint; above the panels the planner's mode, the time, the step and the
@@ -189,9 +188,7 @@ class Scene:
         lo, hi = allp.min(axis=0), allp.max(axis=0)
         moving = (np.any(run.obstacle_positions != run.obstacle_positions[:1], axis=(0, 2))
                   if len(run.obstacle_radii) else np.zeros(0, bool))
-        # The log holds world/optimal_path, which research.log.reader does not
-        # return yet: drawn once RunLog carries it as optimal_path.
-        path = getattr(run, "optimal_path", None)
+        path = run.optimal_path
         if run.properties.get("optimal_path_kind") != "shortest_path" or path is None or len(path) < 2:
             path = None
         return cls(run=run, view=(lo[0], lo[1], hi[0], hi[1]), max_speed=float(run.properties["max_speed"]),

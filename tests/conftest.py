@@ -96,3 +96,15 @@ def alive_in_group(pgid: int) -> list[int]:
         if int(fields[2]) == pgid and fields[0] != "Z":
             alive.append(int(entry))
     return alive
+
+
+@pytest.fixture(scope="module")
+def strict_rerun():
+    """rerun raises on bad data instead of warning, for the module that asks
+    (``pytestmark = pytest.mark.usefixtures("strict_rerun")``)."""
+    import rerun as rr
+
+    before = rr.strict_mode()
+    rr.set_strict_mode(True)
+    yield
+    rr.set_strict_mode(before)

@@ -322,7 +322,7 @@ def blueprint(runs: Sequence[OverlayRun], scenario: str,
         rrb.Horizontal(
             rrb.Spatial2DView(
                 name=f"{scenario}: {names}",
-                origin="/",  # above the y-flip on `world` (see research.log.writer.default_blueprint)
+                origin="/",  # above the y-flip on `world` (see research.log.writer.run_blueprint)
                 contents=f"/{W.WORLD}/**",
                 visual_bounds=rrb.VisualBounds2D(x_range=[xmin, xmax], y_range=[-ymax, -ymin]),
                 overrides={f"/{trail_path(r.name)}": _up_to_the_cursor() for r in runs},

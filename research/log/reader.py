@@ -114,6 +114,7 @@ class RunLog:
     scenario_yaml: str | None = None  # run/scenario: the scenario as simulated
     obstacle_initial_positions: np.ndarray | None = None
     obstacle_velocities: np.ndarray | None = None
+    optimal_path: np.ndarray | None = None  # (P, 2) [m] float32: the shortest path's waypoints, kind shortest_path only
 
     @property
     def n_steps(self) -> int:
@@ -412,7 +413,17 @@ def load_run(path: Path | str) -> RunLog:
         scenario_yaml=_static_value(store, R.SCENARIO, "TextDocument:text"),
         obstacle_initial_positions=initial_positions,
         obstacle_velocities=obstacle_velocities,
+        optimal_path=_optimal_path(store),
     )
+
+
+def _optimal_path(store: _Store) -> np.ndarray | None:
+    """world/optimal_path's waypoints (P, 2) [m], None where none was drawn
+    (no bound, or a straight-line bound: a length, not a path)."""
+    strips = _static_value(store, R.OPTIMAL_PATH, "LineStrips2D:strips")
+    if strips is None:
+        return None
+    return np.asarray(strips, dtype=np.float64).reshape(-1, 2)
 
 
 def _rows(found) -> dict[int, np.ndarray]:

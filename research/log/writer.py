@@ -14,6 +14,13 @@ runs of the same config equal.
 
 Timelines: ``step`` (sequence, frame index k) and ``sim_time`` (duration, k dt).
 
+The layout (``run_blueprint``, docs/viewing.md) is sent at close, when the
+episode is known, as the active blueprint of the log's own application id
+``research-<scenario>-<planner>`` (``application_id_for``): a viewer that
+remembers another layout for that id (in memory or on disk) applies this one
+when it opens the file. It shows only what the episode logged, with one time
+range (the whole episode) on every time series.
+
 Entity paths (the constants below; ``research.log.reader`` reads them back)
 
 | path                        | archetype          | logged               | content |
@@ -21,32 +28,39 @@ Entity paths (the constants below; ``research.log.reader`` reads them back)
 | `world`                     | Transform3D        | static               | scale (1, -1, 1): y up on the map |
 | `world/goal`                | Points2D           | static               | the goal, radius = goal tolerance, blue |
 | `world/robot`               | Points2D           | every frame          | robot position, radius = robot radius |
+| `world/trail`               | LineStrips2D       | every frame          | the segment p_{k-1} -> p_k (frame 0: p_0 -> p_0); the map shows the segments up to the time cursor (a visible time range on this entity): the path p_0 .. p_k |
 | `world/obstacles`           | Points2D           | every frame          | one point per disc, scenario order; red, wall discs dark red |
-| `world/path`                | LineStrips2D       | static, at close     | the whole path p_0 .. p_K |
-| `world/optimal_path`        | LineStrips2D       | static               | the physical limit's path (tangent points; its arcs as chords), thin grey |
+| `world/path`                | LineStrips2D       | static, at close     | the whole path p_0 .. p_K; hidden on the map (it shows the future), an eye click away |
+| `world/optimal_path`        | LineStrips2D       | static               | the physical limit's shortest path (tangent points; its arcs as chords), thin grey; only for kind shortest_path (a straight line through moving obstacles is no path) |
 | `world/forces/attractive`   | Arrows2D           | frames with forces   | F_att at the robot [field units] |
 | `world/forces/repulsive`    | Arrows2D           | frames with forces   | F_rep at the robot |
 | `world/forces/total`        | Arrows2D           | frames with forces   | F = F_att + F_rep (eq. 8) |
 | `world/command`             | Arrows2D           | decision frames      | commanded velocity at the robot [m/s] |
 | `world/sa/candidate`        | Points2D           | SA, candidate drawn  | the point drawn this SA iteration |
 | `world/sa/waypoint`         | Points2D           | SA frames            | where the robot is heading |
-| `velocity`                  | Transform3D        | static               | scale (1, -1, 1): y up in velocity space |
-| `velocity/cones`            | LineStrips2D       | VO frames            | per cone: apex, apex + L left, apex + L right, apex; L = 3 v_max |
+| `velocity`                  | Transform3D        | static               | scale (1, -1, 1): y up in a plain 2D view of velocity space |
+| `velocity/camera`           | Pinhole, Transform3D | static             | looks down on the velocity window (half side ``velocity_window``) around 0: the origin of the view "velocity space" |
+| `velocity/dangerous`        | Mesh3D             | VO frames            | the VO cones filled (their union: the dangerous region), each clipped to the square of FILL_REACH velocity windows; triangles, z = -0.01 |
+| `velocity/cone_edges`       | LineStrips2D       | VO frames            | the two edges of each cone, from the apex to the border of that square |
+| `velocity/cones`            | LineStrips2D       | VO frames            | per cone: apex, apex + L left, apex + L right, apex; L = 3 v_max (data for readers; hidden in the views) |
 | `velocity/rav`              | Points2D           | VO frames            | sampled reachable avoidance velocities (eq. 4) |
 | `velocity/wedge`            | LineStrips2D       | VO frames            | MV wedge: 0, arc of radius v_max over goal_angle -+ half_angle, 0 |
 | `velocity/chosen`           | Arrows2D           | VO frames            | 0 -> chosen velocity; component `fallback` |
 | `velocity/limits/max_speed` | LineStrips2D       | static               | circle of radius v_max around 0 |
-| `velocity/limits/accel`     | LineStrips2D       | static + Transform3D | circle of radius max_accel dt, translated to v_k each frame |
+| `velocity/limits/too_fast`  | Mesh3D             | static               | the ring outside v_max, filled (z = -0.02): it covers the part of the acceleration disc that is not reachable |
+| `velocity/limits/accel`     | LineStrips2D, Transform3D | static + every frame | circle of radius max_accel dt; translated to v_k each frame (its children move with it) |
+| `velocity/limits/accel/reachable` | Mesh3D       | static               | the acceleration disc filled (z = -0.03): under the ring and the cones, what shows of it is RV, and of RV outside the cones, RAV |
+| `velocity/limits/accel/camera` | Pinhole, Transform3D | static          | looks down on a window of half side ``reach_window`` around v_k: the origin of the view "reachable velocities" |
 | `velocity/current`          | Points2D           | every frame          | the robot's velocity v_k |
 | `series/distance_to_goal`   | Scalars            | every frame          | distance from p_k to p_G [m] |
 | `series/clearance`          | Scalars            | finite frames        | swept surface clearance [m]; none when there are no obstacles |
 | `series/speed`              | Scalars            | every frame          | speed of v_k [m/s] |
 | `series/mode`               | Scalars            | every frame          | index of the planner mode in `modes` |
-| `series/force/attractive`   | Scalars            | frames with forces   | magnitude of F_att |
-| `series/force/repulsive`    | Scalars            | frames with forces   | magnitude of F_rep |
-| `series/force/total`        | Scalars            | frames with forces   | magnitude of F |
-| `series/sa/temperature`     | Scalars            | SA frames            | T_i (eq. 19) |
-| `series/sa/cost`            | Scalars            | SA frames            | C of the current SA point (eq. 17) |
+| `series/force/attractive`   | Scalars, Clear     | frames with forces   | magnitude of F_att; a Clear at the first frame of each stretch without forces (a gap in the plot) |
+| `series/force/repulsive`    | Scalars, Clear     | frames with forces   | magnitude of F_rep; gaps as above |
+| `series/force/total`        | Scalars, Clear     | frames with forces   | magnitude of F; gaps as above |
+| `series/sa/temperature`     | Scalars, Clear     | SA frames            | T_i (eq. 19); a Clear where SA stops |
+| `series/sa/cost`            | Scalars, Clear     | SA frames            | C of the current SA point (eq. 17); a Clear where SA stops |
 | `series/sa/accepted`        | Scalars            | SA, candidate drawn  | 1 if the candidate was accepted, else 0 |
 | `events/mode`               | TextLog            | frames with an event | "iapf -> mvvo: local_minimum", level INFO |
 | `events/collision`          | TextLog            | the contact frame    | "collision with obstacle i ...: overlap ... m", level WARN |
@@ -60,8 +74,15 @@ the world, `velocity/current`, `velocity/limits/accel` and the series but no
 decision. An entity drawn only on some frames (forces, command, SA, VO) gets
 a row with 0 instances at the first frame where it is absent, which clears it
 in the viewer; later absent frames send nothing (latest-at semantics keep it
-cleared). The path is static, written once at close: the viewer shows the
-whole path at every time, and the robot's disc shows where it is now.
+cleared). The series of such quantities get an ``rr.Clear`` at that frame
+instead (a Clear, not a NaN: readers see the series' values only).
+
+Velocity space in the viewer: rerun 0.41 has no filled 2D polygon, and a 2D
+view draws 3D meshes only when its origin is a pinhole camera. The two
+velocity views therefore look through the cameras above (straight down on
+the plane z = 0, where the 2D entities lie; a plane seen square-on has no
+perspective distortion); the fills are opaque meshes just below that plane,
+ordered by depth: the acceleration disc, the ring beyond v_max, the cones.
 
 Precision: rerun stores 2D geometry as float32. So that metrics recomputed
 from the log equal those of the live episode, the exact float64 values ride
@@ -77,7 +98,9 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import uuid
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -96,6 +119,7 @@ SIM_TIME = "sim_time"
 WORLD = "world"
 GOAL = "world/goal"
 ROBOT = "world/robot"
+TRAIL = "world/trail"
 OBSTACLES = "world/obstacles"
 PATH = "world/path"
 OPTIMAL_PATH = "world/optimal_path"
@@ -108,12 +132,18 @@ COMMAND = "world/command"
 SA_CANDIDATE = "world/sa/candidate"
 SA_WAYPOINT = "world/sa/waypoint"
 VELOCITY = "velocity"
+VELOCITY_CAMERA = "velocity/camera"
+DANGEROUS = "velocity/dangerous"
+CONE_EDGES = "velocity/cone_edges"
 VO_CONES = "velocity/cones"
 VO_RAV = "velocity/rav"
 VO_WEDGE = "velocity/wedge"
 VO_CHOSEN = "velocity/chosen"
 LIMIT_SPEED = "velocity/limits/max_speed"
+TOO_FAST = "velocity/limits/too_fast"
 LIMIT_ACCEL = "velocity/limits/accel"
+REACHABLE = "velocity/limits/accel/reachable"
+REACH_CAMERA = "velocity/limits/accel/camera"
 CURRENT_VELOCITY = "velocity/current"
 SERIES_DISTANCE = "series/distance_to_goal"
 SERIES_CLEARANCE = "series/clearance"
@@ -144,6 +174,19 @@ FALLBACK = "fallback"
 CONE_LENGTH = 3.0  # cone edges are drawn CONE_LENGTH * max_speed long [m/s]
 CIRCLE_SEGMENTS = 64
 ARC_SEGMENTS = 24
+FILL_SEGMENTS = 96  # of the filled acceleration disc and the ring beyond v_max
+MAP_MARGIN = 0.05  # the map shows the scenario's bounds plus this fraction of their larger side
+SERIES_HEADROOM = 0.05  # y axes end this fraction above the largest value
+# The velocity cameras: CAMERA_HEIGHT above the plane (in m/s, like the
+# plane), an image of IMAGE_SIZE pixels a side. The fills lie FILL_DEPTH
+# below the plane: seen from CAMERA_HEIGHT they shrink by 0.03 % at most, a
+# fraction of a pixel at the window's border.
+CAMERA_HEIGHT = 100.0
+IMAGE_SIZE = 1000
+FILL_DEPTH = {DANGEROUS: -0.01, TOO_FAST: -0.02, REACHABLE: -0.03}
+# The fills cover FILL_REACH times the velocity window: a view wider or
+# taller than square shows the window and more, filled to its border.
+FILL_REACH = 2.0
 
 BLUE = (40, 110, 255)
 ROBOT_COLOR = (255, 170, 0)
@@ -156,12 +199,28 @@ SA_WAYPOINT_COLOR = (255, 0, 255)
 GREY = (140, 140, 140)
 PATH_COLOR = (255, 225, 150)
 OPTIMAL_COLOR = (200, 200, 200)  # the lower-bound path: a thin light line under the real one
+DANGEROUS_COLOR = (105, 40, 45)  # the cones' union, dark red under their bright edges
+TOO_FAST_COLOR = (48, 48, 52)  # faster than v_max: a grey just above the viewer's background
+REACHABLE_COLOR = (45, 135, 70)  # RV; the green left outside the cones is RAV
+TEMPERATURE_COLOR = (255, 120, 0)
 
 
 def recording_id_for(config_yaml: str) -> str:
     """The recording id of a run: uuid5 of its resolved config text, so the
     same config (seed included) gives the same id and different ones differ."""
     return str(uuid.uuid5(uuid.NAMESPACE_URL, config_yaml))
+
+
+def application_id_for(scenario: str, planner: str) -> str:
+    """The application id of a run's log: one per scenario and planner.
+
+    A viewer keeps one blueprint per application id: with a shared id, a log
+    opened after another one showed the other one's layout (its map bounds,
+    its panels). Runs that differ only by seed share the layout and the id (a
+    family's scenario name carries its seed: each drawn layout has its own).
+    rerun 0.41 takes letters, digits, ``_`` and ``-`` in an id as they are
+    (it renames others, with a hash); other characters become ``_``."""
+    return "-".join(["research", *(re.sub(r"[^A-Za-z0-9_]", "_", part) for part in (scenario, planner))])
 
 
 # --------------------------------------------------------------------------
@@ -195,6 +254,127 @@ def circle_strips(centers: np.ndarray, radius: float, segments: int = CIRCLE_SEG
     ring = radius * np.column_stack([np.cos(a), np.sin(a)])
     ring[-1] = ring[0]  # closed exactly
     return np.asarray(centers, dtype=float).reshape(-1, 1, 2) + ring[None, :, :]
+
+
+def velocity_window(max_speed: float, reach: float) -> float:
+    """Half side [m/s] of the square around 0 that the velocity-space view
+    shows: 1.25 v_max, and at least v_max + 1.5 reach (reach = max_accel dt),
+    so that every reachable velocity and a margin around it are inside."""
+    return max(1.25 * max_speed, max_speed + 1.5 * reach)
+
+
+def reach_window(max_speed: float, reach: float) -> float:
+    """Half side [m/s] of the square around v_k that the reachable-velocities
+    view shows: the acceleration disc (radius reach) and a margin."""
+    return min(1.6 * reach, velocity_window(max_speed, reach))
+
+
+def clip_to_square(triangles: np.ndarray, half: float) -> tuple[np.ndarray, np.ndarray]:
+    """Triangles (N, 3, 2) clipped to the square |x|, |y| <= half.
+
+    Returns the convex polygons (N, 19, 2), their vertices counter-clockwise
+    and padded with zeros after the first ``counts`` (N,) (fewer than 3: the
+    triangle misses the square). A polygon's vertices are among the
+    triangle's corners inside the square, the square's corners inside the
+    triangle and the crossings of the two outlines (3 + 4 + 12 candidates),
+    sorted by angle around their mean; a vertex found twice (a corner on an
+    edge) makes a triangle of zero area, which draws nothing."""
+    tri = np.asarray(triangles, dtype=float).reshape(-1, 3, 2)
+    n = tri.shape[0]
+    eps = 1e-9 * max(half, 1.0)
+    corner_in = np.all(np.abs(tri) <= half + eps, axis=2)
+    square = half * np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+    a = tri
+    e = np.roll(tri, -1, axis=1) - tri  # edge i: a_i -> a_i+1
+    rel = square[None, None, :, :] - a[:, :, None, :]
+    side = e[:, :, None, 0] * rel[..., 1] - e[:, :, None, 1] * rel[..., 0]  # (N, 3, 4)
+    area2 = e[:, 0, 0] * e[:, 1, 1] - e[:, 0, 1] * e[:, 1, 0]
+    orient = np.sign(area2)[:, None, None]
+    square_in = np.all(side * orient >= -eps * np.abs(area2)[:, None, None], axis=1) & (np.abs(area2) > 0)[:, None]
+    crossings, crossing_ok = [], []
+    for axis in (0, 1):
+        for value in (-half, half):
+            d = e[..., axis]
+            with np.errstate(divide="ignore", invalid="ignore"):  # d = 0: masked by ok
+                t = (value - a[..., axis]) / d
+                p = a + t[..., None] * e
+            ok = (d != 0.0) & (t >= 0.0) & (t <= 1.0) & (np.abs(p[..., 1 - axis]) <= half + eps)
+            crossings.append(p)
+            crossing_ok.append(ok)
+    candidates = np.concatenate([tri, np.broadcast_to(square, (n, 4, 2)), *crossings], axis=1)
+    valid = np.concatenate([corner_in, square_in, *crossing_ok], axis=1)
+    candidates = np.where(valid[..., None], candidates, 0.0)
+    counts = valid.sum(axis=1)
+    centre = candidates.sum(axis=1) / np.maximum(counts, 1)[:, None]
+    angle = np.arctan2(candidates[..., 1] - centre[:, None, 1], candidates[..., 0] - centre[:, None, 0])
+    order = np.argsort(np.where(valid, angle, np.inf), axis=1, kind="stable")
+    return np.take_along_axis(candidates, order[..., None], axis=1), counts
+
+
+def fan_triangles(polygons: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Convex polygons (N, P, 2) with ``counts`` (N,) vertices each -> their
+    fan triangles (p_0, p_i, p_i+1) stacked (T, 3, 2), and how many each
+    polygon gave (N,): max(count - 2, 0)."""
+    n, p = polygons.shape[:2]
+    first = np.broadcast_to(polygons[:, :1], (n, p - 2, 2))
+    fans = np.stack([first, polygons[:, 1:-1], polygons[:, 2:]], axis=2)
+    keep = np.arange(2, p)[None, :] < counts[:, None]
+    return fans[keep], keep.sum(axis=1)
+
+
+def cone_triangles(apex: np.ndarray, left: np.ndarray, right: np.ndarray, half: float) -> np.ndarray:
+    """Each velocity cone (apex, unit edge directions left, right; M of each)
+    as a triangle (M, 3, 2) long enough to hold the cone's part in the square
+    |x|, |y| <= half: every point there is within D = |apex| + sqrt(2) half of
+    the apex, and a cone of half-angle theta truncated at edge length
+    D / cos(theta) holds all its points up to D along its axis (cos theta at
+    least 0.05: a cone as wide as a half-plane is drawn as 87 degrees)."""
+    apex = np.asarray(apex, dtype=float).reshape(-1, 2)
+    left = np.asarray(left, dtype=float).reshape(-1, 2)
+    right = np.asarray(right, dtype=float).reshape(-1, 2)
+    cos_half = np.sqrt(np.clip((1.0 + np.sum(left * right, axis=1)) / 2.0, 0.0, 1.0))
+    length = (np.hypot(apex[:, 0], apex[:, 1]) + math.sqrt(2.0) * half) / np.maximum(cos_half, 0.05)
+    return np.stack([apex, apex + length[:, None] * left, apex + length[:, None] * right], axis=1)
+
+
+def ray_segments(origins: np.ndarray, directions: np.ndarray, half: float) -> tuple[np.ndarray, np.ndarray]:
+    """Rays (R, 2) origins, (R, 2) directions clipped to the square |x|, |y|
+    <= half (slab method): segments (R, 2, 2) and whether each ray meets the
+    square (R,) (where not, its segment is meaningless)."""
+    o = np.asarray(origins, dtype=float).reshape(-1, 2)
+    d = np.asarray(directions, dtype=float).reshape(-1, 2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t1, t2 = (-half - o) / d, (half - o) / d
+    inside = np.abs(o) <= half
+    lo = np.where(d != 0.0, np.minimum(t1, t2), np.where(inside, -np.inf, np.inf))
+    hi = np.where(d != 0.0, np.maximum(t1, t2), np.where(inside, np.inf, -np.inf))
+    enter = np.maximum(lo.max(axis=1), 0.0)
+    leave = hi.min(axis=1)
+    hit = enter <= leave
+    enter, leave = np.where(hit, enter, 0.0), np.where(hit, leave, 0.0)
+    return np.stack([o + enter[:, None] * d, o + leave[:, None] * d], axis=1), hit
+
+
+def disc_triangles(radius: float, segments: int = FILL_SEGMENTS) -> np.ndarray:
+    """A disc of ``radius`` around 0 as a fan of (segments, 3, 2) triangles."""
+    a = np.linspace(0.0, 2.0 * math.pi, segments + 1)
+    ring = radius * np.column_stack([np.cos(a), np.sin(a)])
+    return np.stack([np.zeros((segments, 2)), ring[:-1], ring[1:]], axis=1)
+
+
+def ring_triangles(inner: float, outer: float, segments: int = FILL_SEGMENTS) -> np.ndarray:
+    """The ring inner <= |v| <= outer as (2 segments, 3, 2) triangles."""
+    a = np.linspace(0.0, 2.0 * math.pi, segments + 1)
+    unit = np.column_stack([np.cos(a), np.sin(a)])
+    i0, i1, o0, o1 = inner * unit[:-1], inner * unit[1:], outer * unit[:-1], outer * unit[1:]
+    return np.concatenate([np.stack([i0, o0, o1], axis=1), np.stack([i0, o1, i1], axis=1)])
+
+
+def _mesh_vertices(triangles: np.ndarray, depth: float) -> np.ndarray:
+    """(T, 3, 2) triangles -> (3 T, 3) vertex positions at z = depth: a
+    Mesh3D without indices reads each three positions as a triangle."""
+    flat = np.asarray(triangles, dtype=float).reshape(-1, 2)
+    return np.column_stack([flat, np.full(len(flat), depth)])
 
 
 # --------------------------------------------------------------------------
@@ -236,46 +416,168 @@ def _emit_mask(lengths: np.ndarray, visible: bool) -> tuple[np.ndarray, bool]:
     return present | before, bool(present[-1]) if present.size else visible
 
 
-def default_blueprint(scenario: Scenario) -> rrb.Blueprint:
-    """The map next to the velocity space next to a column of time series.
+def velocity_camera(half: float) -> list:
+    """A pinhole CAMERA_HEIGHT above the plane z = 0, looking straight down
+    (x right, y up: RUB) on the square of half side ``half``, which fills its
+    IMAGE_SIZE x IMAGE_SIZE image."""
+    focal = IMAGE_SIZE / 2.0 * CAMERA_HEIGHT / half
+    return [
+        rr.Transform3D(translation=[0.0, 0.0, CAMERA_HEIGHT]),
+        rr.Pinhole(focal_length=focal, width=IMAGE_SIZE, height=IMAGE_SIZE, camera_xyz=rr.ViewCoordinates.RUB),
+    ]
 
-    The 2D views take the root as origin and restrict their contents to
-    ``world/**`` / ``velocity/**``: a view does not apply its origin's own
-    transform, so the y-flip logged on ``world`` only shows when the view's
-    origin is above it (checked with a headless screenshot in 0.41).
-    """
+
+# --------------------------------------------------------------------------
+# the layout
+# --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Shown:
+    """What one episode's log holds, which its layout shows (and no more).
+
+    ranges: series path -> (lowest, highest) value logged
+    (a path absent: never logged). forces, vo, sa: the planner returned them
+    on some frame; events: a mode switch or a collision was logged;
+    optimal_path: the bound's path is drawn."""
+
+    ranges: dict[str, tuple[float, float]]
+    forces: bool = False
+    vo: bool = False
+    sa: bool = False
+    events: bool = False
+    optimal_path: bool = False
+
+
+def map_bounds(scenario: Scenario) -> tuple[float, float, float, float]:
+    """(xmin, ymin, xmax, ymax) [m] the map view shows: the scenario's bounds
+    and a margin of MAP_MARGIN of their larger side on every side."""
     xmin, ymin, xmax, ymax = (float(b) for b in scenario.bounds)
-    v = 1.1 * scenario.max_speed
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Spatial2DView(
-                name="map",
-                origin="/",
-                contents=f"/{WORLD}/**",
-                # in the root's coordinates, where y is flipped
-                visual_bounds=rrb.VisualBounds2D(x_range=[xmin, xmax], y_range=[-ymax, -ymin]),
-            ),
-            rrb.Spatial2DView(
-                name="velocity space",
-                origin="/",
-                contents=f"/{VELOCITY}/**",
-                visual_bounds=rrb.VisualBounds2D(x_range=[-v, v], y_range=[-v, v]),
-            ),
-            rrb.Vertical(
-                rrb.TimeSeriesView(
-                    name="distance to goal, clearance [m]", contents=[f"/{SERIES_DISTANCE}", f"/{SERIES_CLEARANCE}"]
-                ),
-                rrb.TimeSeriesView(name="speed [m/s]", contents=[f"/{SERIES_SPEED}"]),
-                rrb.TimeSeriesView(name="mode", contents=[f"/{SERIES_MODE}"]),
-                rrb.TimeSeriesView(name="forces", contents=["/series/force/**"]),
-                rrb.TimeSeriesView(name="simulated annealing", contents=["/series/sa/**"]),
-                rrb.TextLogView(name="events", contents=[f"/{EVENTS}", f"/{COLLISIONS}"]),
-            ),
-            column_shares=[2, 2, 1],
-        ),
-        rrb.TimePanel(timeline=SIM_TIME),
-        collapse_panels=False,
+    m = MAP_MARGIN * max(xmax - xmin, ymax - ymin)
+    return xmin - m, ymin - m, xmax + m, ymax + m
+
+
+def _y_axis(low: float, high: float, *, floor: float | None = 0.0, ceiling: float | None = None) -> rrb.ScalarAxis:
+    """A fixed y range from ``floor`` (None: the lowest value) to the highest
+    value plus SERIES_HEADROOM of the span, or ``ceiling``: an auto range
+    magnifies float noise (a constant speed drew as 0.49999999999 .. 0.5)."""
+    lo = min(low, floor) if floor is not None else low
+    hi = ceiling if ceiling is not None else high + SERIES_HEADROOM * max(high - lo, abs(high), 1e-9)
+    if not hi > lo:
+        hi = lo + 1.0
+    return rrb.ScalarAxis(range=(lo, hi), zoom_lock=False)
+
+
+def _series_view(name: str, contents: list[str], axis: rrb.ScalarAxis) -> rrb.TimeSeriesView:
+    """A time series over the whole episode, the same on every panel: an x
+    range unbounded at both ends is the timeline's whole range, on either
+    timeline (without one the viewer opened on a window of 25-60 s around
+    the cursor; an absolute range in seconds read as steps on ``step``). No
+    legend: a legend covers a corner of the plot, and every corner holds data
+    in some episode; the title names the series and their colours instead."""
+    view_range = rr.TimeRange(start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.infinite())
+    return rrb.TimeSeriesView(
+        name=name,
+        contents=contents,
+        axis_x=rrb.TimeAxis(view_range=view_range, zoom_lock=False),
+        axis_y=axis,
+        plot_legend=rrb.PlotLegend(visible=False),
     )
+
+
+def series_views(scenario: Scenario, modes: tuple[str, ...], shown: Shown) -> list[rrb.View]:
+    """The time-series panels of an episode, in reading order; a quantity the
+    episode never logged has no panel, nor has the mode of a one-mode planner."""
+    r = shown.ranges
+    views: list[rrb.View] = []
+    if SERIES_DISTANCE in r:
+        views.append(_series_view("distance to goal [m]", [f"/{SERIES_DISTANCE}"], _y_axis(*r[SERIES_DISTANCE])))
+    if SERIES_CLEARANCE in r:
+        views.append(_series_view("clearance [m]", [f"/{SERIES_CLEARANCE}"],
+                                  _y_axis(*r[SERIES_CLEARANCE], floor=min(0.0, r[SERIES_CLEARANCE][0]))))
+    if SERIES_SPEED in r:
+        views.append(_series_view("speed [m/s]", [f"/{SERIES_SPEED}"],
+                                  _y_axis(0.0, scenario.max_speed, ceiling=(1 + SERIES_HEADROOM) * scenario.max_speed)))
+    if len(modes) > 1 and SERIES_MODE in r:
+        names = ", ".join(f"{i} = {m}" for i, m in enumerate(modes))
+        views.append(_series_view(f"mode ({names})", [f"/{SERIES_MODE}"],
+                                  rrb.ScalarAxis(range=(-0.25, len(modes) - 0.75), zoom_lock=False)))
+    force_paths = [p for p in SERIES_FORCE.values() if p in r]
+    if shown.forces and force_paths:
+        high = max(r[p][1] for p in force_paths)
+        views.append(_series_view("|F| [field units]: attractive green, repulsive red, total white",
+                                  [f"/{p}" for p in force_paths], _y_axis(0.0, high)))
+    if shown.sa and SERIES_SA_TEMPERATURE in r:
+        views.append(_series_view("SA temperature T (eq. 19); dots: accepted 1/0",
+                                  [f"/{SERIES_SA_TEMPERATURE}", f"/{SERIES_SA_ACCEPTED}"],
+                                  _y_axis(0.0, max(r[SERIES_SA_TEMPERATURE][1], 1.0))))
+    if shown.sa and SERIES_SA_COST in r:
+        views.append(_series_view("SA cost C (eq. 17)", [f"/{SERIES_SA_COST}"], _y_axis(*r[SERIES_SA_COST])))
+    if shown.events:
+        views.append(rrb.TextLogView(
+            name="events: mode switches, collisions",
+            contents=[f"/{EVENTS}", f"/{COLLISIONS}"],
+            columns=rrb.TextLogColumns(
+                timeline_columns=[SIM_TIME],
+                text_log_columns=["LogLevel", "Body"],
+            ),
+        ))
+    return views
+
+
+def run_blueprint(scenario: Scenario, modes: tuple[str, ...], shown: Shown) -> rrb.Blueprint:
+    """The layout of one episode's log.
+
+    The map (the scenario's bounds and a margin; the trail up to the time
+    cursor), then for a planner with a velocity-space picture the velocity
+    space (a window of ``velocity_window`` around 0) and the reachable
+    velocities (``reach_window`` around v_k), all three in a row above the
+    time series; without one, the map beside the time series. The 2D views
+    of the map take the root as origin: a view does not apply its origin's own
+    transform, so the y-flip logged on ``world`` shows only from above it.
+    """
+    xmin, ymin, xmax, ymax = map_bounds(scenario)
+    both_timelines = [rrb.VisibleTimeRange(timeline, start=rrb.TimeRangeBoundary.infinite(),
+                                           end=rrb.TimeRangeBoundary.cursor_relative())
+                      for timeline in (SIM_TIME, STEP)]
+    world = rrb.Spatial2DView(
+        name="map [m]: trail up to now, yellow" + ("; shortest path, grey" if shown.optimal_path else ""),
+        origin="/",
+        contents=[f"/{WORLD}/**"],
+        # in the root's coordinates, where y is flipped
+        visual_bounds=rrb.VisualBounds2D(x_range=[xmin, xmax], y_range=[-ymax, -ymin]),
+        overrides={
+            f"/{TRAIL}": rrb.VisibleTimeRanges(both_timelines),
+            f"/{PATH}": rrb.EntityBehavior(visible=False),
+        },
+    )
+    series = series_views(scenario, modes, shown)
+    panels = [rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"),
+              rrb.TimePanel(state="collapsed", timeline=SIM_TIME)]
+    if not shown.vo:
+        columns = 2 if len(series) > 3 else 1
+        body = rrb.Horizontal(world, rrb.Grid(*series, grid_columns=columns), column_shares=[1, 1])
+        return rrb.Blueprint(body, *panels, auto_layout=False, auto_views=False)
+    image = rrb.VisualBounds2D(x_range=[0, IMAGE_SIZE], y_range=[0, IMAGE_SIZE])
+    hidden = {f"/{VO_CONES}": rrb.EntityBehavior(visible=False)}
+    velocity = rrb.Spatial2DView(
+        name="velocity space [m/s]: VO cones red, RV green, |v| > v_max grey",
+        origin=f"/{VELOCITY_CAMERA}",
+        # RAV's samples show in the zoom; here RAV is the green outside the cones
+        contents=[f"+ /{VELOCITY}/**", f"- /{VO_RAV}", f"- /{REACH_CAMERA}"],
+        visual_bounds=image,
+        overrides=hidden,
+    )
+    reach = rrb.Spatial2DView(
+        name="reachable velocities around v_k [m/s]: RAV green, samples white",
+        origin=f"/{REACH_CAMERA}",
+        contents=[f"+ /{VELOCITY}/**", f"- /{VELOCITY_CAMERA}"],
+        visual_bounds=image,
+        overrides=hidden,
+    )
+    top = rrb.Horizontal(world, velocity, reach, column_shares=[1, 1, 1])
+    body = rrb.Vertical(top, rrb.Grid(*series, grid_columns=3), row_shares=[1, 1]) if series else top
+    return rrb.Blueprint(body, *panels, auto_layout=False, auto_views=False)
 
 
 # --------------------------------------------------------------------------
@@ -286,13 +588,9 @@ def default_blueprint(scenario: Scenario) -> rrb.Blueprint:
 class Recorder:
     """Writes one episode to ``path`` (an .rrd file); a ``research.episode.simulate.Sink``.
 
-    properties must hold ``planner``, ``seed`` and ``dt``; the recorder adds
-    ``scenario``, ``modes``, ``robot_radius``, ``goal_tolerance``,
-    ``max_speed`` and ``max_accel`` from the scenario, and ``stopped_speed``
-    and ``discomfort_distance`` from ``metrics`` (the parameters the run's
-    metrics are computed with; None: the defaults). ``chunk_steps`` frames
-    are buffered before their columns are sent (memory vs per-call cost).
-    """
+    ``properties`` must hold planner, seed and dt (``for_run`` builds them).
+    The recording's application id is ``application_id_for(scenario,
+    planner)`` unless ``application_id`` is given."""
 
     def __init__(
         self,
@@ -304,7 +602,7 @@ class Recorder:
         config_yaml: str,
         scenario_yaml: str | None = None,
         recording_id: str,
-        application_id: str = "research",
+        application_id: str | None = None,
         chunk_steps: int = 2000,
         metrics: MetricsConfig | None = None,
     ) -> None:
@@ -321,10 +619,14 @@ class Recorder:
         self.scenario = scenario
         self.modes = tuple(modes)
         self.chunk_steps = int(chunk_steps)
+        self.application_id = application_id or application_id_for(scenario.name, str(properties["planner"]))
         self._frames: list = []
         self._n_frames = 0
         self._prev_mode = self.modes[0]  # the mode before the first decision
+        self._prev_position: np.ndarray | None = None  # p_{k-1} for the trail's first segment of a chunk
         self._visible: dict[str, bool] = {}
+        self._ranges: dict[str, tuple[float, float]] = {}
+        self._logged: set[str] = set()
         self._open = True
         self.metrics = metrics if metrics is not None else MetricsConfig()
 
@@ -333,7 +635,7 @@ class Recorder:
         # flushes, before each column batch, so the chunks' order in the file
         # does not depend on the batcher's wall-clock tick (under load it did:
         # the same run gave files `rerun rrd compare` called different).
-        self.rec = rr.RecordingStream(application_id, recording_id=recording_id, send_properties=False,
+        self.rec = rr.RecordingStream(self.application_id, recording_id=recording_id, send_properties=False,
                                       batcher_config=rr.ChunkBatcherConfig.NEVER())
         if not rr.is_enabled(self.rec):
             raise RuntimeError(
@@ -343,7 +645,8 @@ class Recorder:
         self.rec.set_log_time_enabled(False)
         self.partial.parent.mkdir(parents=True, exist_ok=True)
         try:
-            self.rec.save(self.partial, default_blueprint=default_blueprint(scenario))
+            # no default blueprint here: the layout is sent at close, active
+            self.rec.save(self.partial)
             self._log_start(properties, config_yaml, scenario_yaml)
         except BaseException:
             # a Ctrl-C while the file is being started (measured: 4 runs in
@@ -390,6 +693,8 @@ class Recorder:
         rec.log(
             ROBOT, rr.Points2D.from_fields(radii=[sc.robot_radius], colors=[ROBOT_COLOR], draw_order=40.0), static=True
         )
+        rec.log(TRAIL, rr.LineStrips2D.from_fields(colors=[PATH_COLOR], radii=rr.Radius.ui_points(1.5),
+                                                   draw_order=30.0), static=True)
         if sc.n_obstacles:
             colors = np.where(sc.from_wall[:, None], DARK_RED, RED).astype(np.uint8)
             rec.log(
@@ -414,14 +719,27 @@ class Recorder:
         waypoint = rr.Points2D.from_fields(radii=rr.Radius.ui_points(6.0), colors=[SA_WAYPOINT_COLOR])
         rec.log(SA_WAYPOINT, waypoint, static=True)
 
-        v = sc.max_speed
+        v, reach = sc.max_speed, sc.max_accel * self.dt
+        half = velocity_window(v, reach)
+        rec.log(VELOCITY_CAMERA, *velocity_camera(half), static=True)
+        rec.log(REACH_CAMERA, *velocity_camera(reach_window(v, reach)), static=True)
+        rec.log(DANGEROUS, rr.Mesh3D.from_fields(albedo_factor=DANGEROUS_COLOR), static=True)
+        rec.log(CONE_EDGES, rr.LineStrips2D.from_fields(colors=[RED], radii=rr.Radius.ui_points(1.0)), static=True)
+        # the ring reaches past the corners of the filled square
+        outer = 1.01 * math.sqrt(2.0) * FILL_REACH * half
+        rec.log(TOO_FAST, rr.Mesh3D(vertex_positions=_mesh_vertices(ring_triangles(v, outer), FILL_DEPTH[TOO_FAST]),
+                                    albedo_factor=TOO_FAST_COLOR), static=True)
+        rec.log(REACHABLE, rr.Mesh3D(vertex_positions=_mesh_vertices(disc_triangles(reach), FILL_DEPTH[REACHABLE]),
+                                     albedo_factor=REACHABLE_COLOR), static=True)
         rec.log(VO_CONES, rr.LineStrips2D.from_fields(colors=[RED]), static=True)
-        rec.log(VO_RAV, rr.Points2D.from_fields(radii=rr.Radius.ui_points(2.0), colors=[GREY]), static=True)
-        rec.log(VO_WEDGE, rr.LineStrips2D.from_fields(colors=[BLUE]), static=True)
-        rec.log(VO_CHOSEN, rr.Arrows2D.from_fields(colors=[COMMAND_COLOR], draw_order=50.0), static=True)
+        rec.log(VO_RAV, rr.Points2D.from_fields(radii=rr.Radius.ui_points(2.0), colors=[(235, 235, 235)]),
+                static=True)
+        rec.log(VO_WEDGE, rr.LineStrips2D.from_fields(colors=[BLUE], radii=rr.Radius.ui_points(1.5)), static=True)
+        rec.log(VO_CHOSEN, rr.Arrows2D.from_fields(colors=[COMMAND_COLOR], radii=rr.Radius.ui_points(2.0),
+                                                   draw_order=50.0), static=True)
         rec.log(LIMIT_SPEED, rr.LineStrips2D(circle_strips(np.zeros((1, 2)), v), colors=[GREY]), static=True)
-        accel = self.scenario.max_accel * self.dt
-        rec.log(LIMIT_ACCEL, rr.LineStrips2D(circle_strips(np.zeros((1, 2)), accel), colors=[ROBOT_COLOR]), static=True)
+        rec.log(LIMIT_ACCEL, rr.LineStrips2D(circle_strips(np.zeros((1, 2)), reach), colors=[ROBOT_COLOR]),
+                static=True)
         rec.log(
             CURRENT_VELOCITY, rr.Points2D.from_fields(radii=rr.Radius.ui_points(5.0), colors=[ROBOT_COLOR]), static=True
         )
@@ -431,7 +749,7 @@ class Recorder:
             SERIES_CLEARANCE: ("clearance [m]", RED, "linear"),
             SERIES_SPEED: ("speed [m/s]", ROBOT_COLOR, "linear"),
             SERIES_MODE: ("mode (" + ", ".join(f"{i}={m}" for i, m in enumerate(self.modes)) + ")", GREY, "stepafter"),
-            SERIES_SA_TEMPERATURE: ("temperature", (255, 120, 0), "linear"),
+            SERIES_SA_TEMPERATURE: ("temperature", TEMPERATURE_COLOR, "linear"),
             SERIES_SA_COST: ("cost", SA_CANDIDATE_COLOR, "linear"),
         }
         for name in FORCES:
@@ -450,8 +768,9 @@ class Recorder:
         run properties and a recording id derived from the config text.
         ``bound``: the scenario's ``research.episode.metrics.PathBound``, logged as
         the properties optimal_path_length (NaN: none) and optimal_path_kind,
-        and drawn at ``world/optimal_path``. ``metrics``: the parameters the
-        run's metrics are computed with (None: the defaults)."""
+        and drawn at ``world/optimal_path`` when it is a path (kind
+        shortest_path). ``metrics``: the parameters the run's metrics are
+        computed with (None: the defaults)."""
         props = {"planner": planner.name, "scenario": scenario.name, "seed": seed, "dt": dt}
         if bound is not None:
             props["optimal_path_length"] = math.nan if bound.length is None else float(bound.length)
@@ -467,13 +786,16 @@ class Recorder:
             chunk_steps=chunk_steps,
             metrics=metrics,
         )
-        if bound is not None and len(bound.waypoints) >= 2:
+        # straight_line (moving obstacles) is a length, not a path: drawn, it
+        # crossed the obstacles
+        if bound is not None and bound.kind == "shortest_path" and len(bound.waypoints) >= 2:
             recorder.rec.log(
                 OPTIMAL_PATH,
                 rr.LineStrips2D([bound.waypoints], colors=[OPTIMAL_COLOR], radii=rr.Radius.ui_points(1.0),
                                 draw_order=25.0),
                 static=True,
             )
+            recorder._logged.add("optimal_path")
         return recorder
 
     # -- the sink ----------------------------------------------------------
@@ -488,8 +810,8 @@ class Recorder:
             self._flush()
 
     def close(self, episode) -> None:
-        """Send the last chunk, the path and the result, write the footer and
-        move the file into place."""
+        """Send the last chunk, the path, the result and the layout, write the
+        footer and move the file into place."""
         if not self._open:
             raise RuntimeError(f"Recorder for {self.path} is closed")
         try:
@@ -515,14 +837,23 @@ class Recorder:
                 rec.set_time(STEP, sequence=int(step))
                 rec.set_time(SIM_TIME, duration=np.timedelta64(round(step * episode.dt * 1e9), "ns"))
                 rec.log(COLLISIONS, rr.TextLog(text, level="WARN"))
-            rec.flush()
-            rec.disconnect()  # writes the footer
+                self._logged.add("events")
+            rec.flush()  # the batched data before the blueprint, which goes straight to the file
+            rec.send_blueprint(run_blueprint(self.scenario, self.modes, self.shown()),
+                               make_active=True, make_default=True)
+            rec.disconnect()  # flushes, writes the footer
         except BaseException:
             self.abort()
             raise
         self._open = False
         os.replace(self.partial, self.path)
         self._release()
+
+    def shown(self) -> Shown:
+        """What the log holds so far."""
+        return Shown(ranges=dict(self._ranges), forces="forces" in self._logged,
+                     vo="vo" in self._logged, sa="sa" in self._logged, events="events" in self._logged,
+                     optimal_path="optimal_path" in self._logged)
 
     def abort(self) -> None:
         """Stop recording and delete the partial file (a run that raised).
@@ -543,9 +874,9 @@ class Recorder:
         """Drop the recording stream and have rerun join its threads. rerun
         0.41 keeps the batcher and sink threads of a dropped stream (two per
         recording) until its orphaned recordings are cleaned up. The blueprint
-        stream that ``save(default_blueprint=...)`` creates inside rerun keeps
-        its two threads all the same (not reachable from here), so a process
-        that writes many logs still grows: measured over 40 IAPF-MVVO crowd
+        stream that ``send_blueprint`` creates inside rerun keeps its two
+        threads all the same (not reachable from here), so a process that
+        writes many logs still grows: measured over 40 IAPF-MVVO crowd
         episodes in one process, 1.3 MB a logged episode with this against
         1.9 MB without (research's sweep launcher recycles its workers)."""
         self.rec = None
@@ -558,7 +889,7 @@ class Recorder:
         if not frames:
             return
         self.rec.flush()  # batched static data first: a deterministic chunk order
-        chunk = _Chunk(self.rec, frames, self._visible)
+        chunk = _Chunk(self.rec, frames, self._visible, self._ranges)
         self._send_world(chunk, frames)
         decisions, self._prev_mode = _unpack(frames, self.modes, self._prev_mode)
         self._send_decisions(chunk, decisions)
@@ -576,31 +907,38 @@ class Recorder:
             EXACT_VELOCITY: _vec2_column(vel),
         }
         c.send(ROBOT, [*rr.Points2D.columns(positions=pos), *rr.AnyValues.columns(**exact)])
+        previous = pos[:1] if self._prev_position is None else self._prev_position[None, :]
+        self._prev_position = pos[-1].copy()
+        c.send(TRAIL, rr.LineStrips2D.columns(strips=np.stack([np.vstack([previous, pos[:-1]]), pos], axis=1)))
         c.send(OBSTACLES, rr.Points2D.columns(positions=obstacles).partition(np.full(n, n_obs)))
         c.send(CURRENT_VELOCITY, rr.Points2D.columns(positions=vel))
         # the static accel circle moved to v_k: 3 numbers a frame, not a polygon
         c.send(LIMIT_ACCEL, rr.Transform3D.columns(translation=np.column_stack([vel, np.zeros(n)])))
-        c.send(SERIES_DISTANCE, rr.Scalars.columns(scalars=distance))
-        c.send(SERIES_SPEED, rr.Scalars.columns(scalars=np.hypot(vel[:, 0], vel[:, 1])))
-        c.send(SERIES_MODE, rr.Scalars.columns(scalars=mode))
+        c.send_scalars(SERIES_DISTANCE, distance)
+        c.send_scalars(SERIES_SPEED, np.hypot(vel[:, 0], vel[:, 1]))
+        c.send_scalars(SERIES_MODE, mode)
         # infinite clearance (no obstacles) is not logged; the reader gives inf back
         finite = np.isfinite(clearance)
-        c.send(SERIES_CLEARANCE, rr.Scalars.columns(scalars=clearance[finite]), finite)
+        c.send_scalars(SERIES_CLEARANCE, clearance[finite], finite)
 
     def _send_decisions(self, c: _Chunk, d: _Decisions) -> None:
         pos, v_max = c.position, self.scenario.max_speed
         if d.forces.any() or self._visible.get(FORCES["total"], False):
+            self._logged.update(["forces"] if d.forces.any() else [])
             att, rep = _stacked(d.attractive), _stacked(d.repulsive)
             for name, vectors in (("attractive", att), ("repulsive", rep), ("total", att + rep)):
                 c.send_sometimes(FORCES[name], d.forces, rr.Arrows2D.columns(origins=pos[d.forces], vectors=vectors))
-                c.send(SERIES_FORCE[name], rr.Scalars.columns(scalars=np.hypot(vectors[:, 0], vectors[:, 1])), d.forces)
+                c.send_scalars(SERIES_FORCE[name], np.hypot(vectors[:, 0], vectors[:, 1]), d.forces, gaps=True)
         c.send_sometimes(
             COMMAND, d.command_at, rr.Arrows2D.columns(origins=pos[d.command_at], vectors=_stacked(d.command))
         )
 
         if d.vo.any() or self._visible.get(VO_CHOSEN, False):
-            cones = cone_strips(_stacked(d.apex), _stacked(d.left), _stacked(d.right), CONE_LENGTH * v_max)
+            self._logged.update(["vo"] if d.vo.any() else [])
+            apex, left, right = _stacked(d.apex), _stacked(d.left), _stacked(d.right)
+            cones = cone_strips(apex, left, right, CONE_LENGTH * v_max)
             c.send_sometimes(VO_CONES, d.n_cones, rr.LineStrips2D.columns(strips=cones))
+            self._send_cone_fills(c, d.n_cones, apex, left, right)
             c.send_sometimes(VO_RAV, d.n_rav, rr.Points2D.columns(positions=_stacked(d.rav)))
             wedges = np.array([wedge_strip(g, h, v_max) for g, h in d.wedge]).reshape(-1, ARC_SEGMENTS + 3, 2)
             c.send_sometimes(VO_WEDGE, d.vo, rr.LineStrips2D.columns(strips=wedges))
@@ -610,15 +948,31 @@ class Recorder:
             c.send_sometimes(VO_CHOSEN, d.vo, rr.ComponentColumnList([*arrows, *fallback]))
 
         if d.sa.any() or self._visible.get(SA_WAYPOINT, False):
+            self._logged.update(["sa"] if d.sa.any() else [])
             c.send_sometimes(SA_WAYPOINT, d.sa, rr.Points2D.columns(positions=_stacked(d.waypoint)))
             c.send_sometimes(SA_CANDIDATE, d.candidate_at, rr.Points2D.columns(positions=_stacked(d.candidate)))
-            c.send(SERIES_SA_TEMPERATURE, rr.Scalars.columns(scalars=np.array(d.temperature, float)), d.sa)
-            c.send(SERIES_SA_COST, rr.Scalars.columns(scalars=np.array(d.cost, float)), d.sa)
-            c.send(SERIES_SA_ACCEPTED, rr.Scalars.columns(scalars=np.array(d.accepted, float)), d.candidate_at)
+            c.send_scalars(SERIES_SA_TEMPERATURE, np.array(d.temperature, float), d.sa, gaps=True)
+            c.send_scalars(SERIES_SA_COST, np.array(d.cost, float), d.sa, gaps=True)
+            c.send_scalars(SERIES_SA_ACCEPTED, np.array(d.accepted, float), d.candidate_at)
 
         if d.event_text:
+            self._logged.add("events")
             text = rr.TextLog.columns(text=d.event_text, level=["INFO"] * len(d.event_text))
             c.send(EVENTS, text, d.event_at)
+
+    def _send_cone_fills(self, c: _Chunk, n_cones: np.ndarray, apex, left, right) -> None:
+        """The cones of a chunk's frames filled within FILL_REACH velocity
+        windows, and their edges up to that square's border (see ``clip_to_square``, ``ray_segments``)."""
+        half = FILL_REACH * velocity_window(self.scenario.max_speed, self.scenario.max_accel * self.dt)
+        polygons, counts = clip_to_square(cone_triangles(apex, left, right, half), half)
+        triangles, per_cone = fan_triangles(polygons, counts)
+        first = np.concatenate([[0], np.cumsum(n_cones)])  # the frames' first cones
+        per_frame = np.concatenate([[0], np.cumsum(per_cone)])[first]
+        c.send_sometimes(DANGEROUS, 3 * np.diff(per_frame),
+                         rr.Mesh3D.columns(vertex_positions=_mesh_vertices(triangles, FILL_DEPTH[DANGEROUS])))
+        segments, hit = ray_segments(np.repeat(apex, 2, axis=0), np.stack([left, right], axis=1).reshape(-1, 2), half)
+        per_frame = np.concatenate([[0], np.cumsum(hit)])[2 * first]
+        c.send_sometimes(CONE_EDGES, np.diff(per_frame), rr.LineStrips2D.columns(strips=segments[hit]))
 
 
 def _stacked(blocks: list, width: int = 2) -> np.ndarray:
@@ -629,10 +983,12 @@ def _stacked(blocks: list, width: int = 2) -> np.ndarray:
 class _Chunk:
     """The frames of one chunk: their time columns, and sending helpers."""
 
-    def __init__(self, rec: rr.RecordingStream, frames: list, visible: dict[str, bool]) -> None:
+    def __init__(self, rec: rr.RecordingStream, frames: list, visible: dict[str, bool],
+                 ranges: dict[str, tuple[float, float]]) -> None:
         n = len(frames)
         self.rec = rec
         self.visible = visible
+        self.ranges = ranges
         self.steps = np.fromiter((f.step for f in frames), np.int64, n)
         self.times = np.fromiter((f.time for f in frames), np.float64, n)
         self.position = np.array([f.position for f in frames], dtype=np.float64).reshape(n, 2)
@@ -653,6 +1009,26 @@ class _Chunk:
         """One row per frame, or per frame of the boolean mask ``rows``."""
         if rows is None or rows.any():
             self._send_rows(path, rows, columns)
+
+    def send_scalars(self, path: str, values: np.ndarray, rows: np.ndarray | None = None, *,
+                     gaps: bool = False) -> None:
+        """A scalar series at every frame, or at the frames of ``rows``; its
+        range is kept for the layout. ``gaps``: an ``rr.Clear`` at the first
+        frame of each stretch without a value, so that the plot shows a gap
+        there instead of a straight line across it."""
+        if len(values):
+            low, high = float(np.min(values)), float(np.max(values))
+            old = self.ranges.get(path, (low, high))
+            self.ranges[path] = (min(old[0], low), max(old[1], high))
+        self.send(path, rr.Scalars.columns(scalars=values), rows)
+        if gaps and rows is not None:
+            key = f"{path}:gaps"
+            present = np.asarray(rows, dtype=bool)
+            before = np.concatenate([[self.visible.get(key, False)], present[:-1]])
+            starts = before & ~present
+            self.visible[key] = bool(present[-1]) if present.size else self.visible.get(key, False)
+            if starts.any():
+                self._send_rows(path, starts, rr.Clear.columns(is_recursive=np.zeros(int(starts.sum()), bool)))
 
     def send_sometimes(self, path: str, lengths: np.ndarray, columns: rr.ComponentColumnList) -> None:
         """An entity drawn on some frames only: ``lengths`` instances per frame

@@ -9,7 +9,7 @@ import math
 import shutil
 import subprocess
 import sys
-from dataclasses import dataclass, fields
+import dataclasses
 
 import imageio_ffmpeg
 import numpy as np
@@ -19,7 +19,7 @@ from PIL import Image
 
 from paper_figures import style
 from research import video
-from research.log.reader import RunLog, load_run
+from research.log.reader import load_run
 from tests.conftest import ROOT, interrupt, start_as_in_a_terminal
 
 MAX_TIME = 3.0  # [s] the short episode: 60 steps of 0.05 s
@@ -285,19 +285,11 @@ def test_ctrl_c_in_a_terminal_removes_the_partial_video(short_run, tmp_path):
     assert leftovers(tmp_path) == []
 
 
-@dataclass(frozen=True)
-class WithOptimalPath(RunLog):
-    """A RunLog that carries the logged world/optimal_path (the reader's to return)."""
-
-    optimal_path: np.ndarray | None = None
-
-
 @pytest.mark.parametrize("kind", ["shortest_path", "straight_line"])
 def test_the_shortest_path_is_drawn_only_when_there_is_one(kind, run_log):
     path = np.array([[-3.0, -3.0], [-0.7, 1.4], [3.0, 3.0]])
     properties = {**run_log.properties, "optimal_path_kind": kind}
-    fields_of = {f.name: getattr(run_log, f.name) for f in fields(RunLog)}
-    run = WithOptimalPath(**{**fields_of, "properties": properties}, optimal_path=path)
+    run = dataclasses.replace(run_log, properties=properties, optimal_path=path)
     frames = video.Frames(video.Scene.of(run))
     near = pixel_disc(frames, path[:2].mean(axis=0), 0.2)
     drawn = (colour_mask(frames.frame(0), "0.55", 10) & near).sum()

@@ -11,7 +11,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import rerun as rr
 
 from research.log import writer as R
 from research.config import GainsConfig, GoalConfig, ObstacleConfig, RobotConfig, ScenarioConfig, SimConfig, WallConfig
@@ -147,13 +146,7 @@ def f32(a) -> np.ndarray:
     return np.asarray(a, dtype=np.float32).astype(np.float64)
 
 
-@pytest.fixture(scope="module", autouse=True)
-def strict_rerun():
-    """Bad data raises instead of warning, for this module only."""
-    before = rr.strict_mode()
-    rr.set_strict_mode(True)
-    yield
-    rr.set_strict_mode(before)
+pytestmark = pytest.mark.usefixtures("strict_rerun")  # bad data raises instead of warning
 
 
 @pytest.fixture(scope="module")
