@@ -4,7 +4,9 @@ A run is **complete** when every one of these holds, checked in this order
 (the first that fails is the reason given):
 
 1. ``metrics.json`` is readable JSON holding every key of
-   ``research.episode.metrics.METRIC_KEYS`` and the run's fingerprint
+   ``research.episode.metrics.REQUIRED_KEYS`` (a run written before the
+   standard metrics of ``LATER_KEYS`` existed lacks those, and is complete:
+   the tables show them as missing) and the run's fingerprint
    (``FINGERPRINT_KEYS``), and its values hash to its ``metrics_sha256``.
    The run writes it last and atomically: its existence marks the run's end.
 2. ``config.yaml`` is readable and its SHA-256 is the ``config_sha256``
@@ -38,7 +40,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from research.episode.metrics import METRIC_KEYS
+from research.episode.metrics import REQUIRED_KEYS
 from research.episode.rundir import read_job
 
 COMPLETE, INCOMPLETE, FAILED, NEVER_STARTED = "complete", "incomplete", "failed", "never started"
@@ -155,7 +157,7 @@ def check_files(run_dir: Path, log_name: str = "episode.rrd", planned: dict | No
             raise ValueError("not a JSON object")
     except (OSError, ValueError) as err:
         return status(INCOMPLETE, f"unreadable {METRICS}: {err}")
-    missing = [k for k in METRIC_KEYS if k not in metrics]
+    missing = [k for k in REQUIRED_KEYS if k not in metrics]
     if missing:
         return status(INCOMPLETE, f"{METRICS} lacks {', '.join(missing)} (written by an older version?)", metrics)
     try:

@@ -38,6 +38,13 @@ METRIC_KEYS = (
     "min_ttc", "discomfort_time",
 )
 
+# The keys a run written before the field's standard metrics existed lacks:
+# its metrics.json is still whole (its fingerprint says so) and its run
+# complete; the tables give these as missing values for it.
+LATER_KEYS = ("spl", "sct", "barn_score", "jerk_rms", "curvature_mean", "heading_change", "time_stopped",
+              "min_ttc", "discomfort_time")
+REQUIRED_KEYS = tuple(k for k in METRIC_KEYS if k not in LATER_KEYS)
+
 # (frame, obstacle) pairs per chunk of the obstacle metrics: their (F, N, 2)
 # float64 temporaries stay near 4 MB each, whatever N and the episode's length
 PAIRS_PER_CHUNK = 1 << 18

@@ -6,7 +6,7 @@ import json
 import pytest
 
 from research.episode.completeness import COMPLETE, INCOMPLETE, check_files, fingerprint
-from research.episode.metrics import METRIC_KEYS
+from research.episode.metrics import LATER_KEYS, METRIC_KEYS
 
 CONFIG = "planner:\n  name: iapf\nseed: 3\n"
 
@@ -50,6 +50,24 @@ def test_each_broken_link_makes_the_run_incomplete(tmp_path, breaks, reason):
     breaks(d)
     status = check_files(d)
     assert status.status == INCOMPLETE and reason in status.reason
+
+
+def test_a_run_written_before_the_standard_metrics_is_complete_but_one_without_a_core_key_is_not(tmp_path):
+    """An older version's metrics.json lacks spl and the rest: whole, by its
+    fingerprint, and complete; one without its outcome is not."""
+    for name, drop in (("older", LATER_KEYS), ("broken", ("outcome",))):
+        d = tmp_path / name
+        d.mkdir()
+        (d / "episode.rrd").write_bytes(b"rrd bytes " * 100)
+        (d / "config.yaml").write_text(CONFIG)
+        m = {k: None for k in METRIC_KEYS if k not in drop} | {"planner": "iapf", "scenario": "two_static",
+                                                               "seed": 3, "steps": 10}
+        (d / "metrics.json").write_text(json.dumps(m | fingerprint(d / "episode.rrd", CONFIG, m)))
+        status = check_files(d)
+        if name == "older":
+            assert status.status == COMPLETE
+        else:
+            assert status.status == INCOMPLETE and "lacks outcome" in status.reason
 
 
 def test_a_directory_holding_another_planned_job_is_incomplete(tmp_path):
