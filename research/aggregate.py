@@ -281,10 +281,9 @@ def comparisons_markdown(compared) -> str:
             f"Every test is in comparisons.csv.\n" + "\n".join(lines) + "\n")
 
 
-def plot(rows: list[dict], sweep: Sweep, out: Path, seed: int = 0) -> list[Path]:
-    """outcomes.png and ratios.png; the written paths."""
+def plot(rows: list[dict], sweep: Sweep, out: Path) -> list[Path]:
+    """outcomes.png and ratios.png, with the intervals of ``rows``; the written paths."""
     from paper_figures.style import colour, label, plt, save
-    from research.analysis.stats import bootstrap_median
 
     written: list[Path] = []
     families = sorted({r["family"] for r in rows} - {ALL})
@@ -327,7 +326,8 @@ def plot(rows: list[dict], sweep: Sweep, out: Path, seed: int = 0) -> list[Path]
                 vals = [m[key] for m in sweep.runs if family_of(m["scenario"]) == fam and m["planner"] == p
                         and m["reached"] and m.get(key) is not None]
                 data.append(vals if vals else [math.nan])
-                intervals.append(bootstrap_median(vals, seed, fam, p, f"{key}_median") if vals else (None, None))
+                row = by_key.get((fam, p), {})  # the table's interval: computed once, in research.analysis.groups
+                intervals.append((row[f"{key}_median_lo"], row[f"{key}_median_hi"]) if vals else (None, None))
                 colours.append(colour(p))
                 ticks.append(label(p))
             bp = ax.boxplot(data, patch_artist=True, widths=0.5, showfliers=True, flierprops={"markersize": 2})
@@ -377,7 +377,7 @@ def aggregate(root: Path, out: Path | None = None, *, plots: bool = True, seed: 
     write_text_atomic(out / "comparisons.md", comparisons_markdown(compared))
     write_text_atomic(out / "pivot.md", to_pivot(rows, tied_with_best(groups, compared)))
     if plots:
-        plot(rows, sweep, out, seed)
+        plot(rows, sweep, out)
     return rows, sweep, out
 
 

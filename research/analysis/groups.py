@@ -117,8 +117,9 @@ def summarise(group: pd.DataFrame, key: tuple, seed: int) -> dict:
 
 def group_table(episodes: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
     """One row per (family, planner) of the tidy table ``episodes``
-    (``research.analysis.episodes.episode_table``), sorted; groups with no
-    complete episode keep a row (runs 0) when a job of theirs is known."""
+    (``research.analysis.episodes.episode_table``), sorted. A group none
+    of whose jobs is complete still gets its row, with no runs, when the
+    table knows its family and planner."""
     known = episodes.dropna(subset=[c for c in GROUP if c in episodes.columns]) if len(episodes) else episodes
     if known.empty or not all(c in known.columns for c in GROUP):
         return pd.DataFrame(columns=[*GROUP, "runs", "incomplete"])
