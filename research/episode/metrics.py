@@ -29,21 +29,19 @@ import numpy as np
 from research.config import MetricsConfig
 from research.world.geometry import norm
 
-METRIC_KEYS = (
+# Every run's metrics.json holds these.
+REQUIRED_KEYS = (
     "planner", "scenario", "seed", "outcome", "reached", "time_to_goal", "sim_time",
     "path_length", "min_clearance", "collisions", "collision_step", "steps", "mode_switches",
     "time_in_mode", "step_compute_us", "optimal_path_length", "optimal_path_kind",
     "path_length_ratio", "time_ratio",
-    "spl", "sct", "barn_score", "jerk_rms", "curvature_mean", "heading_change", "time_stopped",
-    "min_ttc", "discomfort_time",
 )
-
-# The keys a run written before the field's standard metrics existed lacks:
-# its metrics.json is still whole (its fingerprint says so) and its run
-# complete; the tables give these as missing values for it.
+# The field's standard metrics, which a run written before they existed
+# lacks: its metrics.json is still whole (its fingerprint says so) and its
+# run complete; the tables give these as missing values for it.
 LATER_KEYS = ("spl", "sct", "barn_score", "jerk_rms", "curvature_mean", "heading_change", "time_stopped",
               "min_ttc", "discomfort_time")
-REQUIRED_KEYS = tuple(k for k in METRIC_KEYS if k not in LATER_KEYS)
+METRIC_KEYS = REQUIRED_KEYS + LATER_KEYS
 
 # (frame, obstacle) pairs per chunk of the obstacle metrics: their (F, N, 2)
 # float64 temporaries stay near 4 MB each, whatever N and the episode's length
