@@ -6,6 +6,7 @@ defaults:
   - planner: iapf_mvvo
   - gains: ${planner}    # the gains file named after the planner
   - family: null         # family=NAME draws the scenario from conf/family/NAME.yaml and the seed
+  - variant: null        # variant=NAME: one of conf/variant/, a planner and its settings (experiment=ablation)
   - experiment: null     # experiment=NAME picks one of conf/experiment/ (a sweep)
 
 seed: 0                  # the run's np.random.Generator seed (SA is the only stochastic planner)

@@ -268,6 +268,20 @@ class VOConfig:
     accept_stop: bool = False
     n_headings: int = 72  # RAV samples logged and used by the max-TTC fallback
     n_speeds: int = 6
+    # Goal-aware truncation (IAPF-MVVO+, docs/ablation.md): a cone is cut
+    # where a collision could only come after the robot has reached the goal,
+    # where the episode ends and it stops. It frees the goal ray behind which
+    # obstacles lie (TG's answer, MV's when as fast as the wedge's best).
+    # False: the paper's cones, which block the way to a goal in front of an
+    # obstacle.
+    goal_truncation: bool = False
+    # [s] a per-obstacle horizon: a moving obstacle that no velocity within
+    # max_speed can reach within this time is left out (its cone truncated
+    # here misses RV entirely); static obstacles and the moving ones within
+    # reach keep the cone of ``horizon``. inf: every cone as ``horizon`` says
+    # (the paper's). Leaving a static obstacle's cone untruncated keeps MV
+    # from crawling towards walls, which a short global horizon makes it do.
+    moving_horizon: float = float("inf")
 
 
 @dataclass
@@ -309,6 +323,54 @@ class HybridConfig:
     # obstacle at 0.4 m/s that is 0.9 m of warning, several times the 0.125 m
     # the robot needs to brake.
     safety_horizon: float = 1.0
+
+
+@dataclass
+class PlusConfig:
+    """IAPF-MVVO+'s own rules (research/planners/iapf_mvvo_plus.py), each
+    switchable for the ablation (docs/ablation.md). Its VO rules are
+    VOConfig.goal_truncation and VOConfig.moving_horizon."""
+
+    # IAPF's force -> velocity map. "ttc": along the force at the speed whose
+    # time to collision is ``speed_horizon`` (full speed when the way ahead is
+    # clear for that long), wherever the force has a component towards the
+    # goal (elsewhere the gains' map); "force": GainsConfig.velocity_mode,
+    # the paper's proportional map, which crawls where the forces nearly
+    # cancel.
+    speed_rule: str = "ttc"
+    # [s] 2 s: at 0.5 m/s full speed until an obstacle is 1 m ahead, eight
+    # braking distances (0.125 m); then slower in proportion, so the robot
+    # keeps 2 s from what is ahead and the stuck detector sees it stall.
+    speed_horizon: float = 2.0
+    # A progress detector in MVVO mode (the paper's runs only in IAPF mode):
+    # when the distance to the goal has not shrunk by ``progress_distance``
+    # over ``progress_window``, the next step of ``escalation`` is taken.
+    mvvo_stuck: bool = True
+    # [s] and [m]: 5 s at 0.5 m/s is 2.5 m of travel; 0.25 m of it towards
+    # the goal is what a robot rounding an obstacle of 1 m still makes.
+    progress_window: float = 5.0
+    progress_distance: float = 0.25
+    # The escalation, one step per detection, the last one kept: "widen"
+    # doubles MV's wedge (up to pi: the whole RV), "tg" drives TG (straight
+    # at the goal or its max-time-to-collision fallback), "iapf" goes back
+    # to the field (whose repulsion spreads a crowd) with the collision-risk
+    # switch guarding it. A step that makes progress resets the escalation.
+    escalation: list[str] = field(default_factory=lambda: ["widen", "iapf"])
+    # Evasion: when MV finds no safe velocity within one step's reach (its
+    # max-time-to-collision or stop fallback: RV is a lens of radius
+    # max_accel * dt = 0.05 m/s), decide over the whole speed disc instead.
+    # The one-step fallback picks the best of nearly equal velocities and
+    # crawls while discs close in; the disc's answer is where to accelerate.
+    evade: bool = True
+    # [s] ... once that best velocity would collide within this time
+    evade_horizon: float = 3.0
+    # Switch-back without chatter: every MVVO -> IAPF switch followed within
+    # ``chatter_window`` [s] by a switch back to MVVO doubles the next
+    # minimum dwell (HybridConfig.min_dwell), up to ``max_dwell`` [s]; a
+    # stay in IAPF longer than the window resets it. False: the fixed dwell.
+    backoff: bool = True
+    chatter_window: float = 3.0
+    max_dwell: float = 8.0
 
 
 @dataclass
@@ -443,6 +505,12 @@ class IAPFMVVOPlannerConfig(PlannerConfig):
 
 
 @dataclass
+class IAPFMVVOPlusPlannerConfig(IAPFMVVOPlannerConfig):
+    name: str = "iapf_mvvo_plus"
+    plus: PlusConfig = field(default_factory=PlusConfig)
+
+
+@dataclass
 class DWAPlannerConfig(PlannerConfig):
     name: str = "dwa"
     dwa: DWAConfig = field(default_factory=DWAConfig)
@@ -460,6 +528,7 @@ PLANNER_SCHEMAS: dict[str, type[PlannerConfig]] = {
     "vo": VOPlannerConfig,
     "iapf_sa": IAPFSAPlannerConfig,
     "iapf_mvvo": IAPFMVVOPlannerConfig,
+    "iapf_mvvo_plus": IAPFMVVOPlusPlannerConfig,
     "dwa": DWAPlannerConfig,
     "orca": ORCAPlannerConfig,
 }
@@ -767,13 +836,13 @@ def run_tag(overrides: str) -> str:
 
 def _check_finite(obj: Any, prefix: str) -> None:
     """Every float anywhere in a config dataclass is finite, except the VO
-    horizon, where +inf is the paper's untruncated cone."""
+    horizons, where +inf is the paper's untruncated cone."""
     for f in fields(obj):
         value, name = getattr(obj, f.name), f"{prefix}.{f.name}"
         if is_dataclass(value):
             _check_finite(value, name)
         elif isinstance(value, float) and not math.isfinite(value):
-            if not (f.name == "horizon" and value == math.inf):
+            if not (f.name in ("horizon", "moving_horizon") and value == math.inf):
                 raise ConfigError(f"{name} must be a finite number, got {value}")
 
 
@@ -815,6 +884,30 @@ def validate_run_config(cfg: RunConfig) -> None:
             raise ConfigError(f"gains.{name} must be >= 0, got {getattr(cfg.gains, name)}")
     for name in ("d_goal", "d_max", "repulsion_length"):
         _check_positive(getattr(cfg.gains, name), f"gains.{name}")
+    vo = getattr(cfg.planner, "vo", None)
+    if vo is not None:
+        _check_positive(vo.horizon, "planner.vo.horizon")
+        _check_positive(vo.moving_horizon, "planner.vo.moving_horizon")
+    plus = getattr(cfg.planner, "plus", None)
+    if plus is not None:
+        check_plus(plus)
+
+
+SPEED_RULES = ("ttc", "force")
+ESCALATION_STEPS = ("widen", "tg", "iapf")
+
+
+def check_plus(plus: PlusConfig) -> None:
+    """IAPF-MVVO+'s rules: known names, positive times and distances."""
+    if plus.speed_rule not in SPEED_RULES:
+        raise ConfigError(f"planner.plus.speed_rule must be one of {', '.join(SPEED_RULES)}, got {plus.speed_rule!r}")
+    for step in plus.escalation:
+        if step not in ESCALATION_STEPS:
+            raise ConfigError(f"planner.plus.escalation steps must be among {', '.join(ESCALATION_STEPS)}, "
+                              f"got {step!r}")
+    for name in ("speed_horizon", "progress_window", "progress_distance", "chatter_window", "max_dwell",
+                 "evade_horizon"):
+        _check_positive(getattr(plus, name), f"planner.plus.{name}")
 
 
 def unknown_keys(node: Any, path: str = "") -> list[str]:

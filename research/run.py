@@ -221,18 +221,20 @@ KERNELS: dict[str, tuple[tuple, tuple, tuple]] = {
     "iapf": ((), ((PF, "field"),), ()),
     "iapf_sa": ((), ((PF, "field"), (PF, "forces")), ()),
     "iapf_mvvo": (_MV[0], _MV[1] + ((VO, "union"), (PF, "field")), _MV[2]),
+    "iapf_mvvo_plus": (_MV[0], _MV[1] + ((VO, "tg"), (VO, "goal_ray"), (VO, "ttc"), (PF, "field")), _MV[2]),
     "vo_mv": (_MV[0], _MV[1] + ((VO, "union"),), _MV[2]),
     "vo_tg": (((VO, "tg"),), ((VO, "union"),), ()),
     "dwa": ((), ((VO, "samples"), (VO, "entry_times")), ()),
 }
 # what the log draws, compiled when logging is on
-LOGGED = {"iapf_mvvo": ((VO, "picture"),), "vo_mv": ((VO, "picture"),), "vo_tg": ((VO, "picture"),),
+LOGGED = {"iapf_mvvo": ((VO, "picture"),), "iapf_mvvo_plus": ((VO, "picture"),), "vo_mv": ((VO, "picture"),), "vo_tg": ((VO, "picture"),),
           "dwa": ((VO, "cone_edges"),)}
 # what every episode's metrics call (min_ttc), whatever the planner
 METRICS = ((VO, "entry_times"),)
 # a sweep's workers do not know their jobs' planners yet: everything
 EVERYTHING = (((VO, "mv_geometry"), (VO, "tg")),
-              ((VO, "mv_wedge"), (VO, "mv_fallback"), (VO, "picture"), (VO, "union"), (VO, "ttc"), (VO, "cone_edges"), (VO, "samples"),
+              ((VO, "mv_wedge"), (VO, "mv_fallback"), (VO, "picture"), (VO, "union"), (VO, "ttc"), (VO, "goal_ray"),
+               (VO, "cone_edges"), (VO, "samples"),
                (VO, "entry_times"), (PF, "field"), (PF, "forces")),
               ((VO, "mv"),))
 # [s] what one part takes to compile on one core, about: the message's

@@ -179,6 +179,14 @@ SERIES_MODE = "series/mode"
 SERIES_V = "series/v"  # a turning robot: its commanded speed v [m/s]
 SERIES_OMEGA = "series/omega"  # and yaw rate omega [rad/s]
 SERIES_FORCE = {name: f"series/force/{name}" for name in FORCES}
+SERIES_RULES = "series/rules"  # a planner's own rules: series/rules/<name> (Diagnostics.rules, VODiagnostics.rules)
+# the rules' panels: (title, names), one panel per unit; a name not listed gets a panel of its own
+RULE_PANELS = (
+    ("rules [m/s]: IAPF's speed by time to collision; the goal ray's fastest safe speed", ("speed", "goal_ray_speed")),
+    ("rules [s]: time to collision at full speed along the force; MVVO's minimum dwell", ("speed_ttc", "dwell")),
+    ("rules [m]: travel after which the goal-aware cones are cut", ("goal_travel",)),
+    ("rules [-]: MVVO escalation level; moving cones left out by the horizon", ("escalation", "cones_left_out")),
+)
 SERIES_SA_TEMPERATURE = "series/sa/temperature"
 SERIES_SA_COST = "series/sa/cost"
 SERIES_SA_ACCEPTED = "series/sa/accepted"
@@ -575,6 +583,15 @@ def series_views(scenario: Scenario, modes: tuple[str, ...], shown: Shown, prefi
                                   _y_axis(0.0, max(r[SERIES_SA_TEMPERATURE][1], 1.0))))
     if shown.sa and SERIES_SA_COST in r:
         views.append(_series_view("SA cost C (eq. 17)", at(SERIES_SA_COST), _y_axis(*r[SERIES_SA_COST])))
+    rules = sorted(p for p in r if p.startswith(SERIES_RULES + "/"))
+    panels = [(title, [f"{SERIES_RULES}/{n}" for n in names]) for title, names in RULE_PANELS]
+    listed = {p for _, paths in panels for p in paths}
+    panels += [(p.rsplit("/", 1)[1], [p]) for p in rules if p not in listed]
+    for title, paths in panels:
+        paths = [p for p in paths if p in r]
+        if paths:
+            views.append(_series_view(title, at(*paths), _y_axis(min(r[p][0] for p in paths),
+                                                                 max(r[p][1] for p in paths))))
     if shown.events:
         views.append(rrb.TextLogView(
             name="events: mode switches, collisions",
@@ -1395,6 +1412,12 @@ class _RobotLog:
             c.send_scalars(SERIES_SA_COST, np.array(d.cost, float), d.sa, gaps=True)
             c.send_scalars(SERIES_SA_ACCEPTED, np.array(d.accepted, float), d.candidate_at)
 
+        for name, (rows, values) in d.rules.items():  # absent where infinite or undefined
+            mask, values = np.zeros(len(d.command_at), bool), np.asarray(values, float)
+            finite = np.isfinite(values)
+            mask[np.asarray(rows, np.int64)[finite]] = True
+            c.send_scalars(f"{SERIES_RULES}/{name}", values[finite], mask, gaps=True)
+
         if d.event_text:
             self._logged.add("events")
             text = rr.TextLog.columns(text=d.event_text, level=["INFO"] * len(d.event_text))
@@ -1505,6 +1528,7 @@ class _Decisions:
         self.temperature, self.cost, self.accepted, self.candidate, self.waypoint = [], [], [], [], []
         self.event_at = np.zeros(n, bool)
         self.event_text: list[str] = []
+        self.rules: dict[str, tuple[list[int], list[float]]] = {}  # name -> (frames, values)
 
 
 def _unpack(frames: list, modes: tuple[str, ...], prev_mode: str) -> tuple[_Decisions, str]:
@@ -1542,6 +1566,11 @@ def _unpack(frames: list, modes: tuple[str, ...], prev_mode: str) -> tuple[_Deci
                 d.candidate_at[i] = True
                 d.candidate.append(sa.candidate)
                 d.accepted.append(1.0 if sa.accepted else 0.0)
+        for rules in (diag.rules, diag.vo.rules if diag.vo is not None else None):
+            for name, value in (rules or {}).items():
+                rows, values = d.rules.setdefault(name, ([], []))
+                rows.append(i)
+                values.append(value)
         mode = modes[f.mode_index]
         if diag.event is not None:
             d.event_at[i] = True

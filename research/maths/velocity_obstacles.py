@@ -1532,6 +1532,120 @@ def _in_union(vx, vy, px, py, robot_radius, centers, radii, velocities, margin, 
 
 
 # --------------------------------------------------------------------------
+# Goal-aware truncation: the robot stops at the goal (IAPF-MVVO+)
+# --------------------------------------------------------------------------
+
+
+@njit(inline="always")
+def _blocked_before(vx, vy, px, py, robot_radius, centers, radii, velocities, margin, until):
+    """Holding (vx, vy), the robot enters some inflated disc before ``until``
+    [s] (``_approach`` and ``_entry_time``, as ``_in_union`` with a horizon)."""
+    for i in range(centers.shape[0]):
+        hit, rx, ry, inflated = _approach(vx, vy, px, py, robot_radius, centers[i, 0], centers[i, 1], radii[i],
+                                          velocities[i, 0], velocities[i, 1], margin)
+        if not hit:
+            continue
+        d = math.hypot(rx, ry)
+        if _entry_time(vx - velocities[i, 0], vy - velocities[i, 1], -rx, -ry, inflated,
+                       (d - inflated) * (d + inflated)) < until:
+            return True
+    return False
+
+
+@njit(inline="always")
+def _put_roots(out, n, a, b, c):
+    """The real roots of a x^2 + 2 b x + c = 0 appended to ``out`` from
+    index n (a linear equation when a = 0); returns the new count."""
+    if a == 0.0:
+        if b != 0.0:
+            out[n] = -c / (2.0 * b)
+            n += 1
+        return n
+    disc = b * b - a * c
+    if disc < 0.0:
+        return n
+    root = math.sqrt(disc)
+    q = -(b + math.copysign(root, b))  # the root pair without cancellation
+    if q != 0.0:
+        out[n], out[n + 1] = q / a, c / q
+        return n + 2
+    out[n] = 0.0
+    return n + 1
+
+
+@njit(cache=True)
+def _fastest_to_goal(p, g, vc, max_speed, max_accel, dt, robot_radius, centers, radii, velocities, margin,
+                     tolerance, horizon):
+    """The largest speed s with s * ghat in RV (Eq. 4) such that holding it
+    enters no inflated disc before the robot is within ``tolerance`` of the
+    goal (at t = D / s, D = |g - p| - tolerance), nor before ``horizon``.
+    Returns (found, s).
+
+    Obstacle i blocks the open set of s in which the relative motion enters
+    its disc before min(horizon, D / s). The largest admissible s is the top
+    of RV's interval of s or a boundary of one of those sets, where the
+    closest approach over [0, min(horizon, D / s)] is exactly R_i: a tangency
+    (the ray crosses an edge of VO_i), an arrival on the circle at the
+    arrival point, p + D ghat - c_i - (D / s) u_i of length R_i (a quadratic
+    in 1 / s), or an arrival on the truncation circle. Every candidate, and
+    copies nudged towards smaller s, is checked by the exact test
+    (``_blocked_before``), fastest first."""
+    gx, gy = g[0] - p[0], g[1] - p[1]
+    dist = math.hypot(gx, gy)
+    rv = _make_rv(vc[0], vc[1], max_speed, max_accel * dt)
+    if _rv_is_empty(rv) or not dist > 0.0:
+        return False, 0.0
+    gx, gy = gx / dist, gy / dist
+    along = gx * vc[0] + gy * vc[1]
+    cr = gx * vc[1] - gy * vc[0]
+    reach = rv[3]
+    disc = reach * reach - cr * cr
+    if disc < -(rv[4] * rv[4]):
+        return False, 0.0
+    root = math.sqrt(max(disc, 0.0))
+    s_lo, s_hi = max(0.0, along - root), min(max_speed, along + root)
+    if s_lo > s_hi + rv[4]:
+        return False, 0.0
+    s_hi = max(s_hi, s_lo)
+    travel = max(dist - tolerance, 0.0)
+    n_obs = centers.shape[0]
+    cand = np.empty(2 + 6 * n_obs)
+    cand[0], cand[1] = s_hi, s_lo
+    n = 2
+    for i in range(n_obs):
+        inflated = radii[i] + robot_radius + margin
+        x0x, x0y = p[0] - centers[i, 0], p[1] - centers[i, 1]
+        ux, uy = velocities[i, 0], velocities[i, 1]
+        r2, uw, ww = inflated * inflated, gx * ux + gy * uy, ux * ux + uy * uy
+        alpha, beta = x0x * gy - x0y * gx, x0x * uy - x0y * ux
+        # tangency: (x0 x (s ghat - u))^2 = R^2 |s ghat - u|^2
+        n = _put_roots(cand, n, alpha * alpha - r2, r2 * uw - alpha * beta, beta * beta - r2 * ww)
+        # arrival on the circle: |A - q D u|^2 = R^2, A = x0 + D ghat, q = 1 / s
+        ax, ay = x0x + travel * gx, x0y + travel * gy
+        m = _put_roots(cand, n, travel * travel * ww, -travel * (ax * ux + ay * uy), ax * ax + ay * ay - r2)
+        for k in range(n, m):
+            cand[k] = 1.0 / cand[k] if cand[k] > 0.0 else -1.0
+        n = m
+        if math.isfinite(horizon):  # on the truncation circle: |x0 + H (s ghat - u)|^2 = R^2
+            hx, hy = x0x - horizon * ux, x0y - horizon * uy
+            n = _put_roots(cand, n, horizon * horizon, horizon * (gx * hx + gy * hy), hx * hx + hy * hy - r2)
+    cand = cand[:n]
+    order = _argsort(-cand, False)
+    delta = _NUDGE * rv[5]
+    for k in order:
+        a = cand[k]
+        if not (s_lo - delta <= a <= s_hi + delta):
+            continue
+        for f in (0.0, -1.0, -8.0):
+            s = min(max(a + f * delta, s_lo), s_hi)
+            until = horizon if not s > 0.0 else min(horizon, travel / s)
+            if not _blocked_before(s * gx, s * gy, p[0], p[1], robot_radius, centers, radii, velocities, margin,
+                                   until):
+                return True, s
+    return False, 0.0
+
+
+# --------------------------------------------------------------------------
 # Python entry points
 # --------------------------------------------------------------------------
 
@@ -1622,6 +1736,50 @@ def in_union(v, position, robot_radius: float, centers, radii, velocities, margi
     c, r, u = _obstacles(centers, radii, velocities)
     v, p = _vec(v), _vec(position)
     return _in_union(v[0], v[1], p[0], p[1], float(robot_radius), c, r, u, float(margin), float(horizon))
+
+
+def fastest_to_goal(position, goal, v_current, max_speed: float, max_accel: float, dt: float,
+                    robot_radius: float, centers, radii, velocities, *, margin: float, tolerance: float,
+                    horizon: float = math.inf) -> float | None:
+    """The goal-aware ray of IAPF-MVVO+: the largest speed [m/s] s on the
+    ray to the goal, s * ghat in RV (Eq. 4), whose constant motion enters no
+    inflated disc before the robot is within ``tolerance`` [m] of the goal,
+    where the episode ends and the robot stops, nor before ``horizon`` [s].
+    Each VO_i is thus cut where a collision could only come after the robot
+    has reached the goal: obstacles beyond the goal no longer block the
+    straight way to it. None if no such speed (or RV is empty). Arguments
+    as ``to_goal``."""
+    if not (tolerance >= 0.0 and horizon > 0.0):
+        raise ValueError(f"need tolerance >= 0 and horizon > 0; got {tolerance!r}, {horizon!r}")
+    c, r, u = _obstacles(centers, radii, velocities)
+    found, s = _fastest_to_goal(_vec(position), _vec(goal), _vec(v_current), float(max_speed), float(max_accel),
+                                float(dt), float(robot_radius), c, r, u, float(margin), float(tolerance),
+                                float(horizon))
+    return s if found else None
+
+
+def reach_times(position, max_speed: float, robot_radius: float, centers, radii, velocities,
+                margin: float) -> np.ndarray:
+    """The earliest time [s] at which any constant velocity |v| <= max_speed
+    [m/s] can enter each inflated disc: the first t >= 0 with
+    |c_i + u_i t - p| <= R_i + max_speed t (0 when already touching, inf
+    when never). VO_i truncated at a horizon H misses the disc |v| <=
+    max_speed exactly when this is >= H. Returns (N,)."""
+    c, r, u = _obstacles(centers, radii, velocities)
+    p = _vec(position)
+    ax, ay = c[:, 0] - p[0], c[:, 1] - p[1]
+    big = r + float(robot_radius) + float(margin)
+    v = float(max_speed)
+    # (|u|^2 - v^2) t^2 + 2 (a.u - R v) t + |a|^2 - R^2 <= 0: its first root,
+    # written C / (-B + sqrt(B^2 - A C)), which needs no case for A's sign
+    a_ = u[:, 0] ** 2 + u[:, 1] ** 2 - v * v
+    b_ = ax * u[:, 0] + ay * u[:, 1] - big * v
+    c_ = ax * ax + ay * ay - big * big
+    disc = b_ * b_ - a_ * c_
+    with np.errstate(invalid="ignore", divide="ignore"):
+        den = -b_ + np.sqrt(np.maximum(disc, 0.0))
+        t = np.where((disc >= 0.0) & (den > 0.0), c_ / den, np.inf)
+    return np.where(c_ <= 0.0, 0.0, t)
 
 
 def entry_times(a, b, cross, gap, radius) -> np.ndarray:
@@ -1761,7 +1919,7 @@ def _warm_mv_wedge(c) -> None:
 # entry point needs. "mv_geometry", "mv_wedge" and "mv_fallback" are what "mv"
 # calls, which two processes can compile at once on a fresh checkout.
 WARM_UP_PARTS = ("mv_geometry", "mv_wedge", "mv_fallback", "mv", "tg", "union", "ttc", "picture", "cone_edges",
-                 "samples", "entry_times")
+                 "samples", "entry_times", "goal_ray")
 
 
 def warm_up(parts=WARM_UP_PARTS) -> None:
@@ -1797,6 +1955,7 @@ def warm_up(parts=WARM_UP_PARTS) -> None:
         "cone_edges": lambda: cone_edges(position, radius, *scene, c.margin),
         "samples": lambda: reachable_velocity_samples(velocity, max_speed, max_accel, dt, n_headings=c.n_headings,
                                                       n_speeds=c.n_speeds),
+        "goal_ray": lambda: fastest_to_goal(*step, margin=c.margin, tolerance=0.1),
         "entry_times": lambda: entry_times(np.ones((2, 3)), -np.ones((2, 3)), np.zeros((2, 3)), np.ones(3),
                                            np.ones(3)),
     }

@@ -10,7 +10,7 @@ from __future__ import annotations
 from typing import Callable
 
 from research.config import (
-    APFPlannerConfig, DWAPlannerConfig, GainsConfig, IAPFMVVOPlannerConfig, IAPFPlannerConfig,
+    APFPlannerConfig, DWAPlannerConfig, GainsConfig, IAPFMVVOPlannerConfig, IAPFMVVOPlusPlannerConfig, IAPFPlannerConfig,
     IAPFSAPlannerConfig, ORCAPlannerConfig, PlannerConfig, VOPlannerConfig,
 )
 from research.planners.iapf_sa import IAPFSA
@@ -18,6 +18,7 @@ from research.planners.apf import APF, IAPF
 from research.planners.base import Planner
 from research.planners.baselines.dwa import DWA
 from research.planners.iapf_mvvo import IAPFMVVO
+from research.planners.iapf_mvvo_plus import IAPFMVVOPlus
 from research.planners.baselines.orca import build_orca
 from research.planners.vo import VOPlanner
 
@@ -30,6 +31,7 @@ REGISTRY: dict[str, tuple[type[PlannerConfig], Builder]] = {
     "vo_mv": (VOPlannerConfig, lambda p, g: VOPlanner(p.vo, "mv")),
     "iapf_sa": (IAPFSAPlannerConfig, lambda p, g: IAPFSA(g, p.stuck, p.sa)),
     "iapf_mvvo": (IAPFMVVOPlannerConfig, lambda p, g: IAPFMVVO(g, p.stuck, p.vo, p.hybrid)),
+    "iapf_mvvo_plus": (IAPFMVVOPlusPlannerConfig, lambda p, g: IAPFMVVOPlus(g, p.stuck, p.vo, p.hybrid, p.plus)),
     "dwa": (DWAPlannerConfig, lambda p, g: DWA(p.dwa)),
     # imports the optional pyrvo only here: a ConfigError saying how to install it when missing
     "orca": (ORCAPlannerConfig, lambda p, g: build_orca(p.orca)),

@@ -74,7 +74,7 @@ class VODiagnostics:
     the unit directions of its two edges [m/s]. rav (K, 2): sampled reachable
     avoidance velocities (eq. 4). wedge: goal direction angle and half-angle
     [rad] actually used. chosen (2,) [m/s]. fallback: "none", "widened",
-    "max_ttc" or "stop".
+    "max_ttc", "stop" or "goal_ray" (freed by goal-aware truncation).
 
     The four arrays are drawn by ``picture`` on first access, once: building
     the cones and testing the RAV samples costs more than the compiled MV
@@ -87,6 +87,7 @@ class VODiagnostics:
     half_angle: float
     chosen: np.ndarray
     fallback: str
+    rules: dict[str, float] = field(default_factory=dict)  # the VO rules' inputs (VOConfig's options), logged
 
     @classmethod
     def of(cls, apex, left, right, rav, goal_angle: float, half_angle: float, chosen, fallback: str) -> VODiagnostics:
@@ -141,6 +142,9 @@ class Diagnostics:
     vo: VODiagnostics | None = None
     sa: SADiagnostics | None = None
     event: str | None = None
+    # named scalars of a planner's own rules (IAPF-MVVO+'s speed rule and
+    # escalation), logged as series/rules/<name>; with ``vo.rules``
+    rules: dict[str, float] = field(default_factory=dict)
 
 
 class Planner(Protocol):

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import ClassVar
 
 import numpy as np
@@ -23,10 +23,64 @@ from research.planners.base import Diagnostics, Observation, Picture, VODiagnost
 STRATEGIES = ("tg", "mv")
 
 
+GOAL_RAY = "goal_ray"  # the fallback field of a velocity freed by goal-aware truncation
+
+
+def within_reach(obs: Observation, cfg: VOConfig) -> tuple[Observation, int]:
+    """``obs`` without the moving obstacles that no velocity within max_speed
+    reaches within ``cfg.moving_horizon`` [s] (VOConfig.moving_horizon: their
+    cone truncated there misses RV), and how many were left out. ``obs``
+    itself when the rule is off or leaves nothing out."""
+    velocities = obs.obstacle_velocities
+    if math.isinf(cfg.moving_horizon) or velocities.shape[0] == 0:
+        return obs, 0
+    moving = (velocities[:, 0] != 0.0) | (velocities[:, 1] != 0.0)
+    if not moving.any():
+        return obs, 0
+    reach = vo.reach_times(obs.position, obs.max_speed, obs.radius, obs.obstacle_centers, obs.obstacle_radii,
+                           velocities, cfg.margin)
+    keep = ~moving | (reach < cfg.moving_horizon)
+    if keep.all():
+        return obs, 0
+    kept = replace(obs, obstacle_centers=obs.obstacle_centers[keep], obstacle_radii=obs.obstacle_radii[keep],
+                   obstacle_velocities=velocities[keep], obstacle_groups=obs.obstacle_groups[keep])
+    return kept, int(keep.size - np.count_nonzero(keep))
+
+
 def in_union(v: np.ndarray, obs: Observation, cfg: VOConfig) -> bool:
     """Velocity ``v`` (2,) [m/s] is in the dangerous region of ``obs`` (eq. 3)."""
     return vo.in_union(v, obs.position, obs.radius, obs.obstacle_centers, obs.obstacle_radii,
                        obs.obstacle_velocities, cfg.margin, cfg.horizon)
+
+
+def arrival_time(v: np.ndarray, obs: Observation) -> float:
+    """[s] holding ``v`` (2,) [m/s], when the robot is first within the goal
+    tolerance of the goal (0 if it is already; inf if it never is)."""
+    rx, ry = (obs.position - obs.goal).tolist()
+    vx, vy = float(v[0]), float(v[1])
+    tol = obs.goal_tolerance
+    gap = rx * rx + ry * ry - tol * tol
+    if gap <= 0.0:
+        return 0.0
+    a, b = vx * vx + vy * vy, rx * vx + ry * vy
+    disc = b * b - a * gap
+    if not (b < 0.0 and disc >= 0.0):
+        return math.inf
+    return gap / (math.sqrt(disc) - b)
+
+
+def collides_before_goal(v: np.ndarray, obs: Observation, cfg: VOConfig, within: float = math.inf) -> bool:
+    """Holding ``v`` (2,) [m/s] hits an obstacle (inflated by cfg.margin)
+    within ``within`` [s] and the cone horizon; with cfg.goal_truncation,
+    only a hit before the robot reaches the goal counts."""
+    until = min(within, cfg.horizon)
+    if cfg.goal_truncation:
+        until = min(until, arrival_time(v, obs))
+    if until <= 0.0:
+        return False
+    ttc = vo.time_to_collision(v, obs.position, obs.radius, obs.obstacle_centers, obs.obstacle_radii,
+                               obs.obstacle_velocities, cfg.margin)
+    return ttc < until
 
 
 def observation_cones(obs: Observation, cfg: VOConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -46,26 +100,51 @@ def velocity_picture(obs: Observation, cfg: VOConfig) -> Picture:
     )
 
 
-def choose_velocity(obs: Observation, cfg: VOConfig, strategy: str) -> tuple[np.ndarray, VODiagnostics]:
+def choose_velocity(obs: Observation, cfg: VOConfig, strategy: str, half_angle: float | None = None
+                    ) -> tuple[np.ndarray, VODiagnostics]:
     """One VO decision with the given strategy ("tg" or "mv") and its picture
-    (drawn when read)."""
+    (drawn when read). ``half_angle`` [rad]: MV's wedge, cfg.half_angle by
+    default.
+
+    With cfg.moving_horizon finite, the moving obstacles out of its reach are
+    left out first (``within_reach``). With cfg.goal_truncation, each cone is
+    cut where a collision could only come after the robot has reached the
+    goal (``research.maths.velocity_obstacles.fastest_to_goal``). The robot
+    stops only on the ray to the goal, so only that ray gains velocities: TG
+    takes its fastest one; MV takes it when it is at least as fast as the
+    wedge's answer (MV's tie rule prefers the goal direction) or when the
+    wedge had none. The diagnostics' ``rules`` hold the rule's inputs."""
+    obs, left_out = within_reach(obs, cfg)
     arrays = (obs.position, obs.goal, obs.velocity, obs.max_speed, obs.max_accel, obs.dt, obs.radius,
               obs.obstacle_centers, obs.obstacle_radii, obs.obstacle_velocities)
     if strategy == "tg":
-        velocity, fallback, half_angle = vo.to_goal(
+        velocity, fallback, used = vo.to_goal(
             *arrays, horizon=cfg.horizon, margin=cfg.margin, n_headings=cfg.n_headings, n_speeds=cfg.n_speeds
         )
     elif strategy == "mv":
-        velocity, fallback, half_angle = vo.max_velocity(
-            *arrays, horizon=cfg.horizon, margin=cfg.margin, half_angle=cfg.half_angle, widen_step=cfg.widen_step,
+        velocity, fallback, used = vo.max_velocity(
+            *arrays, horizon=cfg.horizon, margin=cfg.margin,
+            half_angle=cfg.half_angle if half_angle is None else half_angle, widen_step=cfg.widen_step,
             accept_stop=cfg.accept_stop, n_headings=cfg.n_headings, n_speeds=cfg.n_speeds,
         )
     else:
         raise ValueError(f"VO strategy must be one of {', '.join(STRATEGIES)}, got {strategy!r}")
     tx, ty = (obs.goal - obs.position).tolist()
     goal_angle = math.atan2(ty, tx) if (tx != 0.0 or ty != 0.0) else 0.0
+    rules: dict[str, float] = {}
+    if not math.isinf(cfg.moving_horizon):
+        rules["cones_left_out"] = float(left_out)
+    if cfg.goal_truncation:
+        speed = vo.fastest_to_goal(*arrays, margin=cfg.margin, tolerance=obs.goal_tolerance, horizon=cfg.horizon)
+        rules["goal_travel"] = max(math.hypot(tx, ty) - obs.goal_tolerance, 0.0)
+        rules["goal_ray_speed"] = math.nan if speed is None else speed
+        faster = strategy == "tg" or fallback != "none" or \
+            (speed is not None and speed >= math.hypot(*velocity.tolist()) - vo.SPEED_TIE_TOLERANCE)
+        if speed is not None and speed > 0.0 and faster:
+            norm = math.hypot(tx, ty)
+            velocity, fallback, used = np.array([speed * tx / norm, speed * ty / norm]), GOAL_RAY, 0.0
     picture = functools.partial(velocity_picture, obs, cfg)
-    return velocity, VODiagnostics(picture, goal_angle, half_angle, velocity, fallback)
+    return velocity, VODiagnostics(picture, goal_angle, used, velocity, fallback, rules)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,4 @@
+# @package _global_
+# Baseline: the Dynamic Window Approach, holonomic.
+defaults:
+  - override /planner: dwa

@@ -1,0 +1,213 @@
+"""IAPF-MVVO+: the paper's hybrid (section 4) with a rule for each of its
+measured weaknesses, each switchable (docs/ablation.md).
+
+It keeps the structure of research.planners.iapf_mvvo: the Improved APF by
+default, MVVO when trapped (the stuck detector of section 3.4.2) or when the
+field's command would collide (``HybridConfig.safety_horizon``), back to IAPF
+by the same escape test. The rules, each off in the paper's hybrid:
+
+1. Goal-aware truncation (``VOConfig.goal_truncation``): a cone is cut where
+   a collision could only come after the robot has reached the goal, where
+   it stops. MV and TG may then drive straight at a goal in front of an
+   obstacle; the collision-risk switch and the escape test ignore such
+   collisions too (research.planners.vo).
+2. A per-obstacle horizon (``VOConfig.moving_horizon``): moving obstacles out
+   of reach within it are left out; static ones keep their untruncated cone.
+3. A speed rule (``PlusConfig.speed_rule = "ttc"``): along IAPF's force, the
+   speed whose time to collision is ``speed_horizon``, instead of a speed
+   proportional to the force, which crawls where the forces nearly cancel.
+   A force with no component towards the goal keeps the proportional map:
+   full speed backwards out of a trap's mouth would carry the robot away
+   from it before the stuck detector could fire.
+4. A progress detector in MVVO mode (``PlusConfig.mvvo_stuck``) with an
+   escalation: widen the wedge, drive TG, or hand the robot back to the
+   field.
+5. A switch-back without chatter (``PlusConfig.backoff``): the minimum dwell
+   in MVVO doubles after each escape that MVVO had to take back soon.
+6. Evasion (``PlusConfig.evade``): when no velocity within one step's reach
+   is safe (MV's max-time-to-collision or stop fallback), MV decides over the
+   whole speed disc instead, and the acceleration limit takes the robot
+   towards that velocity over the next steps.
+
+Every rule's inputs are returned in the diagnostics' ``rules`` (logged as
+series/rules/<name>) and every escalation is an event.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import ClassVar
+
+import numpy as np
+
+from research.config import GainsConfig, HybridConfig, PlusConfig, StuckConfig, VOConfig
+from research.maths import velocity_obstacles as vo
+from research.maths.stuck import StuckDetector, StuckState
+from research.planners.apf import field_step
+from research.planners.base import Diagnostics, Forces, Observation
+from research.planners.iapf_mvvo import COLLISION_RISK, ESCAPED, goal_velocity
+from research.planners.vo import arrival_time, choose_velocity, collides_before_goal, within_reach
+
+NO_PROGRESS = "no_progress"
+
+
+@dataclass(frozen=True)
+class PlusState:
+    mode: str
+    stuck: StuckState  # the IAPF-mode detector
+    trapped_at: np.ndarray | None  # (2,) [m] where a trap engaged MVVO; None after a collision risk
+    trapped_distance: float  # [m] to the goal there
+    mvvo_since: float  # [s]
+    dwell: float  # [s] the minimum stay of this MVVO stay (rule 5)
+    escaped_at: float  # [s] the last MVVO -> IAPF switch (-inf: none)
+    progress: tuple[tuple[float, float], ...] = ()  # MVVO: (time [s], distance to goal [m]), oldest first
+    level: int = 0  # escalation steps taken in this MVVO stay
+
+
+def speed_by_ttc(obs: Observation, force: np.ndarray, cfg: VOConfig, horizon: float
+                 ) -> tuple[np.ndarray, float]:
+    """Rule 3: the command along ``force`` (2,) at the speed [m/s] that keeps
+    ``horizon`` [s] of time to collision: max_speed * min(1, ttc / horizon),
+    ttc being the time to collision at full speed along the force (inf when
+    it would reach the goal first, with goal-aware truncation). Against static
+    obstacles the command's own time to collision is then exactly
+    ``horizon`` whenever it is below full speed. Returns (command, ttc)."""
+    norm = math.hypot(float(force[0]), float(force[1]))
+    if norm == 0.0:
+        return np.zeros(2), math.inf
+    full = obs.max_speed * force / norm
+    ttc = vo.time_to_collision(full, obs.position, obs.radius, obs.obstacle_centers, obs.obstacle_radii,
+                               obs.obstacle_velocities, cfg.margin)
+    if cfg.goal_truncation and ttc >= arrival_time(full, obs):
+        ttc = math.inf
+    return full * min(1.0, ttc / horizon), ttc
+
+
+@dataclass(frozen=True)
+class IAPFMVVOPlus:
+    gains: GainsConfig
+    stuck_cfg: StuckConfig
+    vo_cfg: VOConfig
+    hybrid: HybridConfig
+    plus: PlusConfig
+    name: ClassVar[str] = "iapf_mvvo_plus"
+    modes: ClassVar[tuple[str, ...]] = ("iapf", "mvvo")
+    can_escape: ClassVar[bool] = True
+
+    def reset(self, obs: Observation, rng: np.random.Generator) -> PlusState:
+        return PlusState("iapf", StuckDetector(self.stuck_cfg, obs.dt).reset(obs.position), None, math.inf, 0.0,
+                         self.hybrid.min_dwell, -math.inf)
+
+    # -- IAPF mode ---------------------------------------------------------
+
+    def _iapf(self, obs: Observation) -> tuple[np.ndarray, Forces, dict[str, float]]:
+        """IAPF's command: the force of eq. 8 (eq. 14 + 15) and the speed
+        rule (rule 3) or the gains' force -> velocity map."""
+        command, forces = field_step(obs, self.gains)
+        if self.plus.speed_rule == "force" or float(np.dot(forces.total, obs.goal - obs.position)) <= 0.0:
+            # a force with no component towards the goal pushes the robot back
+            # (a trap's mouth): the gains' map, which slows it where the forces
+            # cancel, so that the stuck detector hands it to MVVO from near rest
+            return command, forces, {}
+        command, ttc = speed_by_ttc(obs, forces.total, self.vo_cfg, self.plus.speed_horizon)
+        return command, forces, {"speed_ttc": ttc, "speed": math.hypot(*command.tolist())}
+
+    def _risky(self, command: np.ndarray, obs: Observation) -> bool:
+        horizon = self.hybrid.safety_horizon
+        return horizon > 0.0 and collides_before_goal(command, obs, self.vo_cfg, horizon)
+
+    def _goal_direction_is_safe(self, obs: Observation) -> bool:
+        """The escape's test 3: full speed straight at the goal enters no
+        cone (of the obstacles within reach; cut at the goal, rule 1)."""
+        return not collides_before_goal(goal_velocity(obs), within_reach(obs, self.vo_cfg)[0], self.vo_cfg)
+
+    def _enter_mvvo(self, obs: Observation, state: PlusState, stuck: StuckState, trapped: bool, event: str):
+        distance = float(np.hypot(*(obs.goal - obs.position)))
+        dwell = self.hybrid.min_dwell
+        if self.plus.backoff and obs.time - state.escaped_at < self.plus.chatter_window:
+            dwell = min(2.0 * state.dwell, self.plus.max_dwell)
+        new = PlusState("mvvo", stuck, obs.position if trapped else None, distance if trapped else math.inf,
+                        obs.time, dwell, state.escaped_at, ((obs.time, distance),), 0)
+        return self._mvvo(obs, new, event)
+
+    # -- MVVO mode ---------------------------------------------------------
+
+    def _step_of(self, level: int) -> str | None:
+        steps = self.plus.escalation
+        return None if level == 0 or not steps else steps[min(level, len(steps)) - 1]
+
+    def _mvvo(self, obs: Observation, state: PlusState, event: str | None):
+        step = self._step_of(state.level)
+        rules = {"escalation": float(state.level), "dwell": state.dwell}
+        if step == "tg":
+            command, picture = choose_velocity(obs, self.vo_cfg, "tg")
+        else:
+            widen = sum(1 for s in self.plus.escalation[:state.level] if s == "widen")
+            half = min(math.pi, self.vo_cfg.half_angle * 2.0 ** widen)
+            command, picture = choose_velocity(obs, self.vo_cfg, "mv", half)
+        if self.plus.evade and picture.fallback in ("max_ttc", "stop"):
+            # rule 6: no safe velocity within one step's reach. While the best
+            # of them still keeps evade_horizon from a collision, keep it;
+            # after that decide over the whole speed disc, as if every
+            # velocity were reachable, and let the acceleration limit take the
+            # robot towards that answer
+            ttc = vo.time_to_collision(command, obs.position, obs.radius, obs.obstacle_centers,
+                                       obs.obstacle_radii, obs.obstacle_velocities, self.vo_cfg.margin)
+            rules["fallback_ttc"] = ttc
+            if ttc < self.plus.evade_horizon:
+                disc = replace(obs, velocity=np.zeros(2), max_accel=obs.max_speed / obs.dt)
+                command, picture = choose_velocity(disc, self.vo_cfg, "mv", math.pi)
+                rules["evade"] = 1.0
+        return command, state, Diagnostics("mvvo", command, vo=picture, event=event, rules=rules)
+
+    def _progress(self, obs: Observation, state: PlusState) -> tuple[PlusState, bool]:
+        """Rule 4: record the distance to the goal; True when over the last
+        ``progress_window`` it shrank by less than ``progress_distance``."""
+        distance = float(np.hypot(*(obs.goal - obs.position)))
+        window = self.plus.progress_window
+        history = tuple(x for x in state.progress if x[0] >= obs.time - window - 0.5 * obs.dt)
+        history = history + ((obs.time, distance),)
+        full = obs.time - history[0][0] >= window - 0.5 * obs.dt
+        if full and history[0][1] - distance < self.plus.progress_distance:
+            return replace(state, progress=((obs.time, distance),), level=state.level + 1), True
+        return replace(state, progress=history), False
+
+    def step(self, obs: Observation, state: PlusState):
+        detector = StuckDetector(self.stuck_cfg, obs.dt)
+        command, forces, rules = self._iapf(obs)
+        risky = self._risky(command, obs)
+
+        if state.mode == "iapf":
+            stuck, reason = detector.update(state.stuck, obs.position)
+            if reason is not None:
+                return self._enter_mvvo(obs, state, stuck, True, reason)
+            if risky:
+                return self._enter_mvvo(obs, state, stuck, False, COLLISION_RISK)
+            return command, replace(state, stuck=stuck), Diagnostics("iapf", command, forces=forces, rules=rules)
+
+        event = None
+        if self.plus.mvvo_stuck:
+            state, stalled = self._progress(obs, state)
+            if stalled:
+                step = self._step_of(state.level)
+                event = f"{NO_PROGRESS}, {step}"
+                if step == "iapf" and not risky:
+                    back = PlusState("iapf", detector.reset(obs.position), None, math.inf, 0.0, state.dwell,
+                                     obs.time)
+                    return command, back, Diagnostics("iapf", command, forces=forces, event=event, rules=rules)
+
+        leave = self.hybrid.leave_distance
+        past_trap = state.trapped_at is None or (
+            np.hypot(*(obs.position - state.trapped_at)) >= leave
+            and np.hypot(*(obs.goal - obs.position)) <= state.trapped_distance - leave
+        )
+        if (
+            obs.time - state.mvvo_since >= state.dwell
+            and not risky
+            and past_trap
+            and self._goal_direction_is_safe(obs)
+        ):
+            back = PlusState("iapf", detector.reset(obs.position), None, math.inf, 0.0, state.dwell, obs.time)
+            return command, back, Diagnostics("iapf", command, forces=forces, event=ESCAPED, rules=rules)
+        return self._mvvo(obs, state, event)
