@@ -182,11 +182,17 @@ SERIES_FORCE = {name: f"series/force/{name}" for name in FORCES}
 SERIES_RULES = "series/rules"  # a planner's own rules: series/rules/<name> (Diagnostics.rules, VODiagnostics.rules)
 # the rules' panels: (title, names), one panel per unit; a name not listed gets a panel of its own
 RULE_PANELS = (
-    ("rules [m/s]: IAPF's speed by time to collision; the goal ray's fastest safe speed", ("speed", "goal_ray_speed")),
-    ("rules [s]: time to collision at full speed along the force; MVVO's minimum dwell", ("speed_ttc", "dwell")),
+    ("rules [m/s]: speed rule's speed, orange; goal ray's fastest safe speed, green", ("speed", "goal_ray_speed")),
+    ("rules [s]: time to collision at full speed along the force, orange; MVVO's minimum dwell, blue; "
+     "MV fallback's time to collision, red", ("speed_ttc", "dwell", "fallback_ttc")),
     ("rules [m]: travel after which the goal-aware cones are cut", ("goal_travel",)),
-    ("rules [-]: MVVO escalation level; moving cones left out by the horizon", ("escalation", "cones_left_out")),
+    ("rules [-]: MVVO escalation level, orange; moving cones left out, blue; evasion 1, red",
+     ("escalation", "cones_left_out", "evade")),
 )
+ORANGE, GREEN_LINE, BLUE_LINE, RED_LINE = (255, 150, 40), (60, 200, 60), (60, 140, 255), (230, 60, 60)
+# the colours the titles name: two lines orange and green, three orange, blue and red
+RULE_COLORS = {name: colour for _, names in RULE_PANELS
+               for name, colour in zip(names, (ORANGE, GREEN_LINE) if len(names) == 2 else (ORANGE, BLUE_LINE, RED_LINE))}
 SERIES_SA_TEMPERATURE = "series/sa/temperature"
 SERIES_SA_COST = "series/sa/cost"
 SERIES_SA_ACCEPTED = "series/sa/accepted"
@@ -1134,6 +1140,7 @@ class _RobotLog:
         self._frames: list = []
         self._n_frames = 0
         self._prev_mode = self.modes[0]  # the mode before the first decision
+        self._styled: set[str] = set()  # the rules whose line style is logged
         self._prev_position: np.ndarray | None = None  # p_{k-1} for the trail's first segment of a chunk
         self._visible: dict[str, bool] = {}
         self._ranges: dict[str, tuple[float, float]] = {}
@@ -1247,6 +1254,7 @@ class _RobotLog:
         for path, (label, color, interp) in lines.items():
             rec.log(at(path), rr.SeriesLines(colors=[color], names=[label], interpolation_mode=interp), static=True)
         rec.log(at(SERIES_SA_ACCEPTED), rr.SeriesPoints(colors=[SA_WAYPOINT_COLOR], names=["accepted"]), static=True)
+
         if self.kinematics != "holonomic":
             rec.log(at(HEADING), rr.Arrows2D.from_fields(colors=[HEADING_COLOR], radii=rr.Radius.ui_points(2.0),
                                                          draw_order=45.0), static=True)
@@ -1413,6 +1421,10 @@ class _RobotLog:
             c.send_scalars(SERIES_SA_ACCEPTED, np.array(d.accepted, float), d.candidate_at)
 
         for name, (rows, values) in d.rules.items():  # absent where infinite or undefined
+            if name not in self._styled:  # its line's colour, once, when the rule first logs
+                self._styled.add(name)
+                style = rr.SeriesLines(colors=[RULE_COLORS.get(name, GREY)], names=[name])
+                self.rec.log(self.at(f"{SERIES_RULES}/{name}"), style, static=True)
             mask, values = np.zeros(len(d.command_at), bool), np.asarray(values, float)
             finite = np.isfinite(values)
             mask[np.asarray(rows, np.int64)[finite]] = True

@@ -1,0 +1,85 @@
+"""experiment=ablation and python -m research.ablation: the grid holds every
+family and variant on the held-out seeds only; a real small sweep's tables
+equal the quartiles of its metrics.json files by hand."""
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from research.ablation import main, summarise
+from research.aggregate import collect
+from tests.conftest import ROOT
+
+CONF = ROOT / "conf"
+
+
+def test_the_ablation_grid_is_every_family_and_variant_on_the_held_out_seeds():
+    params = yaml.safe_load((CONF / "experiment" / "ablation.yaml").read_text())["hydra"]["sweeper"]["params"]
+    families = set(params["family"].split(","))
+    assert families == {p.stem for p in (CONF / "family").glob("*.yaml")}
+    variants = params["variant"].split(",")
+    assert set(variants) == {p.stem for p in (CONF / "variant").glob("*.yaml")}
+    assert {"paper", "plus", "vo_mv", "orca", "dwa"} <= set(variants)
+    assert params["seed"] == "range(100,200)"  # never a design seed (0-99)
+    scenes = yaml.safe_load((CONF / "experiment" / "ablation_scenarios.yaml").read_text())["hydra"]["sweeper"]
+    assert set(scenes["params"]["scenario"].split(",")) == {p.stem for p in (CONF / "scenario").glob("*.yaml")}
+
+
+def test_each_no_variant_switches_off_one_rule_of_the_new_planner_alone():
+    plus = yaml.safe_load((CONF / "planner" / "iapf_mvvo_plus.yaml").read_text())
+    for path in (CONF / "variant").glob("no_*.yaml"):
+        v = yaml.safe_load(path.read_text())
+        assert v["defaults"] == [{"override /planner": "iapf_mvvo_plus"}], path.name
+        (group, settings), = v["planner"].items()
+        (key, value), = settings.items()
+        assert value != plus.get(group, {}).get(key, "default"), path.name
+
+
+@pytest.fixture(scope="module")
+def small_sweep(tmp_path_factory):
+    root = tmp_path_factory.mktemp("ablation") / "sweep"
+    r = subprocess.run([sys.executable, "-m", "research.run", "-m", "experiment=ablation", "variant=paper,plus",
+                        "family=crossing", "seed=100,101,102", f"hydra.sweep.dir={root}"],
+                       cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    return root
+
+
+def test_the_tables_are_the_metrics_by_hand(small_sweep, tmp_path):
+    out = tmp_path / "ablation.md"
+    assert main([str(small_sweep), "--out", str(out)]) == 0
+    text = out.read_text()
+    for variant, planner in (("paper", "iapf_mvvo"), ("plus", "iapf_mvvo_plus")):
+        runs = [json.loads(p.read_text()) for p in sorted((small_sweep / "crossing" / variant).glob("seed_*/metrics.json"))]
+        assert len(runs) == 3 and {m["planner"] for m in runs} == {planner}
+        reached = [m for m in runs if m["reached"]]
+        t = np.percentile([m["time_ratio"] for m in reached], [25, 50, 75]) if reached else None
+        rate = f"{100 * len(reached) / 3:.0f}%"
+        row = next(line for line in text.splitlines() if line.startswith(f"| {variant} | {rate} ("))
+        if t is not None:
+            assert f"{t[1]:.2f} ({t[0]:.2f}–{t[2]:.2f})" in row
+        assert row.endswith("| 3 |")
+    assert "### every family" in text
+
+
+def test_a_team_scene_counts_the_share_of_robots_that_reached(small_sweep):
+    table = collect(small_sweep).episodes()
+    team = table.copy()
+    team["team.success_rate"] = [0.75, 0.5, 1.0] * 2
+    team["team.robot_collisions"] = [0, 1, 0] * 2
+    summary = summarise(team)
+    row = summary[summary["variant"] == "plus"].iloc[0]
+    assert row["success"] == pytest.approx(0.75)
+    assert row["collisions"] >= 1  # the episode with a robot-robot contact
+
+
+def test_the_command_refuses_a_missing_directory(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "research.ablation", str(tmp_path / "nope")], cwd=ROOT,
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and r.stderr.strip().count("\n") == 0 and "is not a directory" in r.stderr
