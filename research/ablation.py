@@ -1,6 +1,7 @@
-"""``python -m research.ablation SWEEP_DIR [--out FILE]``: the tables of
-docs/ablation.md from a sweep of ``experiment=ablation`` (or
-``ablation_scenarios``), one row per variant (conf/variant/).
+"""``python -m research.ablation SWEEP_DIR [SWEEP_DIR ...] [--out FILE]``: the
+tables of docs/ablation.md from sweeps of ``experiment=ablation`` (or
+``ablation_scenarios``), one row per variant (conf/variant/). Several sweep
+directories are read as one (the variants run in two sweeps, say).
 
 Per family (or scenario) and variant: the success rate with its Wilson 95 %
 interval, the episodes with a collision, and the median ``time_ratio`` and
@@ -129,26 +130,31 @@ def sweep_order(statuses) -> list[str]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m research.ablation", description=__doc__.splitlines()[0])
-    parser.add_argument("sweep_dir", type=Path)
-    parser.add_argument("--out", type=Path, default=None, help="the markdown file (default SWEEP_DIR/ablation.md)")
+    parser.add_argument("sweep_dirs", type=Path, nargs="+", metavar="SWEEP_DIR")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="the markdown file (default: ablation.md in the first SWEEP_DIR)")
     args = parser.parse_args(argv)
-    if not args.sweep_dir.is_dir():
-        print(f"error: {args.sweep_dir} is not a directory", file=sys.stderr)
-        return 2
-    sweep = collect(args.sweep_dir)
-    if not sweep.statuses:
-        print(f"error: no runs under {args.sweep_dir}", file=sys.stderr)
-        return 2
-    summary = summarise(sweep.episodes())
-    text = to_markdown(summary, sweep_order(sweep.statuses))
-    problems = status_lines(sweep) if sweep.incomplete else []
+    sweeps = []
+    for root in args.sweep_dirs:
+        if not root.is_dir():
+            print(f"error: {root} is not a directory", file=sys.stderr)
+            return 2
+        sweep = collect(root)
+        if not sweep.statuses:
+            print(f"error: no runs under {root}", file=sys.stderr)
+            return 2
+        sweeps.append(sweep)
+    summary = summarise(pd.concat([s.episodes() for s in sweeps], ignore_index=True))
+    order = [v for s in sweeps for v in sweep_order(s.statuses)]
+    text = to_markdown(summary, list(dict.fromkeys(order)))
+    problems = [f"{s.root.name}: {line}" for s in sweeps if s.incomplete for line in status_lines(s)]
     if problems:
         text += "\nNot in the tables:\n\n" + "\n".join(f"- {line}" for line in problems) + "\n"
-    out = args.out or args.sweep_dir / "ablation.md"
+    out = args.out or args.sweep_dirs[0] / "ablation.md"
     write_text_atomic(out, text)
     print(text, end="")
     print(f"-> {out}")
-    return exit_code(sweep)
+    return max(exit_code(s) for s in sweeps)
 
 
 if __name__ == "__main__":

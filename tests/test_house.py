@@ -29,7 +29,7 @@ LAYERS = [
     ["research.sweep"],
     ["research.run"],
     ["research.analysis"],
-    ["research.aggregate", "research.summary", "research.tune", "research.diff", "research.claims", "research.compare", "research.video"],
+    ["research.aggregate", "research.ablation", "research.summary", "research.tune", "research.diff", "research.claims", "research.compare", "research.video"],
     ["research.bench"],
 ]
 # Which of our modules each other package may import (prefixes).
