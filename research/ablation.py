@@ -71,6 +71,7 @@ def summarise(table: pd.DataFrame) -> pd.DataFrame:
         t = _quartiles(reached["time_ratio"]) if "time_ratio" in g else (math.nan,) * 3
         p = _quartiles(reached["path_length_ratio"]) if "path_length_ratio" in g else (math.nan,) * 3
         rows.append({"family": family, VARIANT: variant, "planner": str(g["planner"].iloc[0]), "n": n,
+                     "outcome": str(g["outcome"].iloc[0]) if n == 1 else None,
                      "success": rate, "success_low": low, "success_high": high,
                      "collisions": int(collided.sum()), "time_q1": t[0], "time_median": t[1], "time_q3": t[2],
                      "path_q1": p[0], "path_median": p[1], "path_q3": p[2]})
@@ -85,10 +86,34 @@ def _ratio(q1: float, q2: float, q3: float) -> str:
     return "–" if math.isnan(q2) else f"{q2:.2f} ({q1:.2f}–{q3:.2f})"
 
 
+def one_run_pivot(summary: pd.DataFrame, variants: list[str]) -> str:
+    """Scenes of one run each (the paper's scenarios): variants x scenes,
+    each cell the time ratio (path ratio) when reached, else the outcome."""
+    scenes = sorted(summary["family"].unique())
+    by = {(r["family"], r[VARIANT]): r for _, r in summary.iterrows()}
+    out = ["| variant | " + " | ".join(scenes) + " |", "|---|" + "---|" * len(scenes)]
+    for v in variants:
+        cells = []
+        for scene in scenes:
+            r = by.get((scene, v))
+            if r is None:
+                cells.append("")
+            elif r["outcome"] == "reached":
+                cells.append(f"{r['time_median']:.2f} ({r['path_median']:.2f})")
+            else:
+                cells.append(f"{r['outcome']}")
+        out.append(f"| {v} | " + " | ".join(cells) + " |")
+    return "\n".join(out) + "\n"
+
+
 def to_markdown(summary: pd.DataFrame, order: list[str] | None = None) -> str:
     """The per-family tables, then the pooled one; variants in ``order``
-    (the sweep's), else sorted."""
+    (the sweep's), else sorted. Scenes of one run each (the paper's
+    scenarios) give one pivot instead (``one_run_pivot``)."""
     variants = order or sorted(summary[VARIANT].unique())
+    if (summary["n"] == 1).all():
+        return ("Each cell: time ratio (path ratio) of the one run, or its outcome when it did not reach.\n\n"
+                + one_run_pivot(summary, variants))
     out = []
     pooled = []
     for family, g in summary.groupby("family", sort=True):

@@ -83,3 +83,15 @@ def test_the_command_refuses_a_missing_directory(tmp_path):
     r = subprocess.run([sys.executable, "-m", "research.ablation", str(tmp_path / "nope")], cwd=ROOT,
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and r.stderr.strip().count("\n") == 0 and "is not a directory" in r.stderr
+
+
+def test_scenes_of_one_run_each_read_as_one_pivot():
+    import pandas as pd
+
+    from research.ablation import to_markdown
+
+    rows = [{"family": "u_trap", "variant": "plus", "n": 1, "outcome": "reached", "time_median": 1.111,
+             "path_median": 1.07}, {"family": "u_trap", "variant": "orca", "n": 1, "outcome": "stuck",
+                                    "time_median": float("nan"), "path_median": float("nan")}]
+    text = to_markdown(pd.DataFrame(rows), ["plus", "orca"])
+    assert "| plus | 1.11 (1.07) |" in text and "| orca | stuck |" in text
