@@ -1537,22 +1537,6 @@ def _in_union(vx, vy, px, py, robot_radius, centers, radii, velocities, margin, 
 
 
 @njit(inline="always")
-def _blocked_before(vx, vy, px, py, robot_radius, centers, radii, velocities, margin, until):
-    """Holding (vx, vy), the robot enters some inflated disc before ``until``
-    [s] (``_approach`` and ``_entry_time``, as ``_in_union`` with a horizon)."""
-    for i in range(centers.shape[0]):
-        hit, rx, ry, inflated = _approach(vx, vy, px, py, robot_radius, centers[i, 0], centers[i, 1], radii[i],
-                                          velocities[i, 0], velocities[i, 1], margin)
-        if not hit:
-            continue
-        d = math.hypot(rx, ry)
-        if _entry_time(vx - velocities[i, 0], vy - velocities[i, 1], -rx, -ry, inflated,
-                       (d - inflated) * (d + inflated)) < until:
-            return True
-    return False
-
-
-@njit(inline="always")
 def _put_roots(out, n, a, b, c):
     """The real roots of a x^2 + 2 b x + c = 0 appended to ``out`` from
     index n (a linear equation when a = 0); returns the new count."""
@@ -1589,7 +1573,7 @@ def _fastest_to_goal(p, g, vc, max_speed, max_accel, dt, robot_radius, centers, 
     arrival point, p + D ghat - c_i - (D / s) u_i of length R_i (a quadratic
     in 1 / s), or an arrival on the truncation circle. Every candidate, and
     copies nudged towards smaller s, is checked by the exact test
-    (``_blocked_before``), fastest first."""
+    (``_in_union`` with the horizon min(H, D / s)), fastest first."""
     gx, gy = g[0] - p[0], g[1] - p[1]
     dist = math.hypot(gx, gy)
     rv = _make_rv(vc[0], vc[1], max_speed, max_accel * dt)
@@ -1639,8 +1623,7 @@ def _fastest_to_goal(p, g, vc, max_speed, max_accel, dt, robot_radius, centers, 
         for f in (0.0, -1.0, -8.0):
             s = min(max(a + f * delta, s_lo), s_hi)
             until = horizon if not s > 0.0 else min(horizon, travel / s)
-            if not _blocked_before(s * gx, s * gy, p[0], p[1], robot_radius, centers, radii, velocities, margin,
-                                   until):
+            if not _in_union(s * gx, s * gy, p[0], p[1], robot_radius, centers, radii, velocities, margin, until):
                 return True, s
     return False, 0.0
 
