@@ -61,7 +61,8 @@ def summarise(table: pd.DataFrame) -> pd.DataFrame:
             # Wilson over the robots: each episode's robots are not independent; the
             # interval is the episodes' (k rounded), as docs/ablation.md says
             low, high = wilson(int(round(successes)), n)
-            collided = (g["outcome"] == "collision") | (g.get("team.robot_collisions", 0).fillna(0) > 0)
+            contacts = g["team.robot_collisions"].fillna(0) if "team.robot_collisions" in g else 0
+            collided = (g["outcome"] == "collision") | (contacts > 0)
         else:
             k = int(g["reached"].astype(bool).sum())
             rate = k / n
@@ -115,7 +116,6 @@ def to_markdown(summary: pd.DataFrame, order: list[str] | None = None) -> str:
         return ("Each cell: time ratio (path ratio) of the one run, or its outcome when it did not reach.\n\n"
                 + one_run_pivot(summary, variants))
     out = []
-    pooled = []
     for family, g in summary.groupby("family", sort=True):
         out += [f"### {family}", "", "| variant | success (95 % CI) | collisions | time ratio, median (IQR) | "
                 "path ratio, median (IQR) | n |", "|---|---|---|---|---|---|"]
@@ -135,7 +135,6 @@ def to_markdown(summary: pd.DataFrame, order: list[str] | None = None) -> str:
         if g.empty:
             continue
         medians = g["time_median"].dropna()
-        pooled.append(v)
         out.append(f"| {v} | {_pct(g['success'].min())} | {int((g['success'] >= 0.98).sum())} of {len(g)} | "
                    f"{int(g['collisions'].sum())} | {medians.median():.2f} | {medians.max():.2f} |")
     return "\n".join(out) + "\n"

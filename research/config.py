@@ -354,7 +354,7 @@ class PlusConfig:
     # doubles MV's wedge (up to pi: the whole RV), "tg" drives TG (straight
     # at the goal or its max-time-to-collision fallback), "iapf" goes back
     # to the field (whose repulsion spreads a crowd) with the collision-risk
-    # switch guarding it. A step that makes progress resets the escalation.
+    # switch guarding it. The escalation lasts until the robot leaves MVVO.
     escalation: list[str] = field(default_factory=lambda: ["widen", "iapf"])
     # Evasion: when MV finds no safe velocity within one step's reach (its
     # max-time-to-collision or stop fallback: RV is a lens of radius
