@@ -124,14 +124,19 @@ def test_reach_times_is_the_earliest_contact_of_any_velocity_in_the_speed_disc(s
     u = rng.normal(0.0, 0.35, (5, 2))
     vmax = 0.5
     t = vo.reach_times(p, vmax, ROBOT, c, r, u, MARGIN)
-    # brute force: every velocity of a polar grid of the disc, the first entry time of each disc
+    # brute force: every velocity of a polar grid of the disc, held from p;
+    # the first time each disc is entered, from that velocity's own quadratic
     ang = np.linspace(0.0, 2 * math.pi, 720, endpoint=False)
     grid = np.concatenate([sp * np.column_stack([np.cos(ang), np.sin(ang)]) for sp in np.linspace(0, vmax, 26)])
-    times = np.linspace(0.0, 60.0, 6001)
     for i in range(5):
-        rel = (p - c[i])[None, None, :] + times[None, :, None] * (grid[:, None, :] - u[i][None, None, :])
-        inside = np.hypot(rel[..., 0], rel[..., 1]) <= r[i] + ROBOT + MARGIN
-        first = np.where(inside.any(axis=1), times[np.argmax(inside, axis=1)], math.inf).min()
+        d0, e = c[i] - p, u[i][None, :] - grid  # the disc's place relative to the robot: d0 + e t
+        reach = r[i] + ROBOT + MARGIN
+        a, b, k = (e * e).sum(axis=1), 2.0 * (e @ d0), d0 @ d0 - reach ** 2
+        disc = b * b - 4.0 * a * k
+        with np.errstate(invalid="ignore", divide="ignore"):
+            root = (-b - np.sqrt(disc)) / (2.0 * a)
+        entry = np.where((a > 0) & (disc >= 0) & (root >= 0), root, math.inf)
+        first = 0.0 if k <= 0 else entry.min()
         assert t[i] <= first + 1e-9, (seed, i)  # nothing reaches it earlier
-        if t[i] < 50.0:  # and the grid's best nearly does, within the sampled minute
+        if t[i] < 60.0:  # and the grid's best nearly does (a slower chase needs finer angles than 0.5 deg)
             assert first <= 1.02 * t[i] + 0.05, (seed, i, t[i], first)
