@@ -92,6 +92,7 @@ import math
 import numpy as np
 from numba import njit
 
+
 # numba freezes module globals at compile time: these are constants.
 # MV's tie rule: speeds closer than this are equal and the smaller angle to
 # the goal wins.
@@ -179,8 +180,34 @@ def _unit(x, y, fx, fy):
 # Compilation cost is mostly per compiled function: the few-line helpers are
 # inlined into their callers (numba's inline="always": compiled as part of
 # them, never on their own), and the helpers called with constant arguments
-# (a count of 0, a flag) carry their signature, since numba would otherwise
-# compile one specialisation per literal value seen at a call site.
+# (a count of 0, a flag) carry their signature (``_typed``), since numba
+# would otherwise compile one specialisation per literal value seen at a call
+# site. They are compiled for it when a kernel is first needed, not at import
+# as ``njit(signature)`` would: a fresh checkout's first run then starts its
+# second compiling process at once instead of after them.
+_TYPED: list = []  # (dispatcher, signature) of every typed helper
+_PENDING: list = []  # those not compiled in this process yet
+
+
+def _typed(signature: str):
+    """``njit(signature, cache=True)``, compiled by ``_compile_typed``."""
+    def wrap(fn):
+        dispatcher = njit(cache=True)(fn)
+        _TYPED.append((dispatcher, signature))
+        _PENDING.append((dispatcher, signature))
+        return dispatcher
+    return wrap
+
+
+def _compile_typed() -> None:
+    """Compile (or load from the cache) each typed helper for its signature
+    alone, then no other: a caller compiled later converts its arguments to
+    it. Every entry point calls this first (through ``_obstacles``,
+    ``_vec`` or itself)."""
+    while _PENDING:
+        dispatcher, signature = _PENDING.pop(0)
+        dispatcher.compile(signature)
+        dispatcher.disable_compile()
 
 # --------------------------------------------------------------------------
 # Sorting. numba compiles np.argsort, np.sort and np.unique afresh in every
@@ -205,7 +232,7 @@ def _before(keys, a, b, stable):
     return stable and not (kb < ka or (ka != ka and kb == kb)) and a < b
 
 
-@njit("int64[::1](float64[:], boolean)", cache=True)
+@_typed("int64[::1](float64[:], boolean)")
 def _argsort(keys, stable):
     """The indices that sort ``keys`` ascending (see above)."""
     n = keys.shape[0]
@@ -328,7 +355,7 @@ def _put_vertex(vb, nv, x, y, n1x, n1y, n2x, n2y, ax, ay):
     return nv + 1
 
 
-@njit("int64(float64[:, ::1], int64, float64[:, ::1], int64, float64, boolean)", cache=True)
+@_typed("int64(float64[:, ::1], int64, float64[:, ::1], int64, float64, boolean)")
 def _put_nudged(cb, nc, vb, nv, delta, along):
     """Vertices and their nudged copies, in this order: the vertices, then
     each of the four sector copies of all of them, then (``along``) the two copies
@@ -352,7 +379,7 @@ def _put_nudged(cb, nc, vb, nv, delta, along):
     return nc
 
 
-@njit("float64[:, ::1](float64[:, ::1], int64, float64, boolean)", cache=True)
+@_typed("float64[:, ::1](float64[:, ::1], int64, float64, boolean)")
 def _nudged(vb, nv, delta, along):
     cb = np.empty((nv * (7 if along else 5), 2))
     _put_nudged(cb, 0, vb, nv, delta, along)
@@ -451,7 +478,7 @@ def _is_free(x, y, cd, order, horizon):
     return True
 
 
-@njit("boolean(float64[::1], float64, float64, float64, float64, boolean)", cache=True)
+@_typed("boolean(float64[::1], float64, float64, float64, float64, boolean)")
 def _cone_meets_disc(c, cx, cy, radius, horizon, use_horizon):
     """The cone row ``c`` can meet the disc (cx, cy, radius): the angle
     from the axis to the disc, less the half-angle, leaves it within reach
@@ -571,8 +598,8 @@ def _truncation_circle(cd, i, horizon):
     return True, cd[i, 0] + cd[i, 7] / horizon, cd[i, 1] + cd[i, 8] / horizon, cd[i, 6] / horizon
 
 
-@njit("int64(float64[:, ::1], int64, float64, float64, float64, float64, float64, float64, float64, "
-      "float64, float64, float64, float64[::1], float64, boolean, float64)", cache=True)
+@_typed("int64(float64[:, ::1], int64, float64, float64, float64, float64, float64, float64, float64, "
+      "float64, float64, float64, float64[::1], float64, boolean, float64)")
 def _line_line(vb, nv, p1x, p1y, d1x, d1y, lo1, p2x, p2y, d2x, d2y, lo2, rv, tol, along, floor):
     """Crossing of the rays p + lambda d, lambda >= lo, written to row nv of
     ``vb`` when in RV (slack ``tol``) and faster than ``floor``. Returns the
@@ -591,8 +618,8 @@ def _line_line(vb, nv, p1x, p1y, d1x, d1y, lo1, p2x, p2y, d2x, d2y, lo2, rv, tol
     return nv
 
 
-@njit("int64(float64[:, ::1], int64, float64, float64, float64, float64, float64, float64, float64, "
-      "float64, float64, float64[::1], float64, float64)", cache=True)
+@_typed("int64(float64[:, ::1], int64, float64, float64, float64, float64, float64, float64, float64, "
+      "float64, float64, float64[::1], float64, float64)")
 def _line_circle(vb, nv, px, py, dx, dy, lo, cx, cy, radius, sign, rv, tol, floor):
     """One of the two crossings (``sign``) of a ray and a circle; a
     near-tangent pair gives the tangent point. The along column holds the ray
@@ -613,8 +640,8 @@ def _line_circle(vb, nv, px, py, dx, dy, lo, cx, cy, radius, sign, rv, tol, floo
     return nv
 
 
-@njit("int64(float64[:, ::1], int64, float64, float64, float64, float64, float64, float64, float64, "
-      "float64[::1], float64, float64, boolean)", cache=True)
+@_typed("int64(float64[:, ::1], int64, float64, float64, float64, float64, float64, float64, float64, "
+      "float64[::1], float64, float64, boolean)")
 def _circle_circle(vb, nv, c1x, c1y, r1, c2x, c2y, r2, sign, rv, tol, floor, in_rv_only):
     """One of the two crossings (``sign``: + the left of c1 -> c2) of two
     circles; kept when in RV (slack ``tol``) and faster than ``floor``, or
@@ -1636,6 +1663,8 @@ def _fastest_to_goal(p, g, vc, max_speed, max_accel, dt, robot_radius, centers, 
 def _obstacles(centers, radii, velocities) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """float arrays (N, 2), (N,), (N, 2); the observation's own when they are
     (no copy), checked to agree in N."""
+    if _PENDING:
+        _compile_typed()
     c, r, u = np.asarray(centers, dtype=float), np.asarray(radii, dtype=float), np.asarray(velocities, dtype=float)
     if c.ndim != 2 or u.ndim != 2 or r.ndim != 1:
         c, r, u = c.reshape(-1, 2), r.reshape(-1), u.reshape(-1, 2)
@@ -1648,6 +1677,8 @@ def _obstacles(centers, radii, velocities) -> tuple[np.ndarray, np.ndarray, np.n
 
 
 def _vec(x) -> np.ndarray:
+    if _PENDING:
+        _compile_typed()
     a = np.asarray(x, dtype=float)
     if a.shape != (2,):
         raise ValueError(f"expected a 2-vector, got shape {a.shape}")
@@ -1778,6 +1809,8 @@ def entry_times(a, b, cross, gap, radius) -> np.ndarray:
             radius.shape != gap.shape:
         raise ValueError(f"a, b, cross {a.shape}, {b.shape}, {cross.shape}; gap {gap.shape}, radius "
                          f"{radius.shape} disagree")
+    if _PENDING:
+        _compile_typed()
     return _entry_times(a, b, cross, gap, radius)
 
 
@@ -1913,6 +1946,7 @@ def warm_up(parts=WARM_UP_PARTS) -> None:
     ``research.run`` picks the parts a planner needs."""
     from research.config import VOConfig
 
+    _compile_typed()
     c = VOConfig()
     position, goal, velocity = np.zeros(2), np.array([4.0, 0.0]), np.array([0.5, 0.0])
     max_speed, max_accel, dt, radius = 1.0, 2.0, 0.1, 0.2

@@ -720,3 +720,16 @@ def test_entry_points_take_lists_ints_and_views_without_a_second_compilation():
                n_headings=8, n_speeds=2)
     for kernel in (vo._max_velocity, vo._to_goal):
         assert len(kernel.signatures) == 1, kernel.signatures
+
+
+def test_each_typed_helper_is_compiled_for_its_own_signature_alone():
+    """The helpers called with constant arguments are compiled for their
+    signature on first use, and a caller compiled after converts to it: no
+    specialisation per literal value appears."""
+    vo.warm_up()  # every entry point, each caller compiled or loaded
+    assert len(vo._TYPED) == 7 and not vo._PENDING
+    for dispatcher, signature in vo._TYPED:
+        assert len(dispatcher.signatures) == 1, (dispatcher.py_func.__name__, dispatcher.signatures)
+    # a call from Python with a C-contiguous array converts rather than compiles
+    assert vo._argsort(np.array([3.0, 1.0, 2.0]), True).tolist() == [1, 2, 0]
+    assert len(vo._argsort.signatures) == 1
