@@ -47,9 +47,11 @@ machine, and prints as markdown (and writes as JSON, atomically):
    ``FRESH_COPY`` without ``__pycache__``), run from the copy (so that it
    imports the copy's package) with NUMBA_CACHE_DIR an empty temporary
    dir: the first run (compiling, <= 30 s), then a second (loading that
-   cache, <= 3 s), and whether the first said "compiling" on stderr. The
-   planner steps above are timed in this process after their own warm-up,
-   so they never include a compile.
+   cache, <= 3 s), and whether the first said "compiling" on stderr, with
+   ``--python``'s interpreter (default this one): give that of an
+   environment installed as the README says (``pip install -e .``, no test
+   extras) to time what a newcomer runs. The planner steps above are timed
+   in this process after their own warm-up, so they never include a compile.
 7. ``long_episode``: peak RSS [KiB] and .rrd size of one fully logged
    ``--long-steps`` episode among 1000 static discs, in a subprocess (< 1 GiB).
 8. ``machine``: CPU, cores, RAM, Python, numpy, numba, rerun, pyrvo, git commit.
@@ -70,7 +72,7 @@ episodes_per_s], best_s: {"1", "2"}, speedup, speedup_median, speedup_of_the_job
 ratio), joblib: null or {command, runs, speedup}, overhead: null or the breakdown of
 ``sweep_overhead``), ``benchmark`` (null with --quick, else command and a run's keys: seconds, cpu_s,
 cores_used, load_before, first_job_s, jobs, jobs_failed, mean_job_s, jobs_in_flight, span_s),
-``first_run`` (command, copy, commit, cold_s, warm_s, says_compiling, says_compiling_at_s,
+``first_run`` (command, python, copy, commit, cold_s, warm_s, says_compiling, says_compiling_at_s,
 compiled_the_copy, cache_bytes), ``long_episode`` (steps, requested_steps,
 obstacles, planner, outcome, seconds, peak_rss_kib, peak_rss_children_kib,
 rrd_bytes), with ``--profile`` also ``profile``
@@ -781,11 +783,14 @@ def fresh_copy(root: Path, dest: Path):
     yield dest
 
 
-def first_run_call(copy: Path, cache: Path) -> dict:
-    """The README's main command in ``copy``: with cwd = the copy, ``python
-    -m`` imports the copy's package ahead of the installed one; numba's
-    cache in ``cache`` (NUMBA_CACHE_DIR)."""
-    return {"args": [sys.executable, "-m", "research.run"], "cwd": copy,
+THIS_ONE = "this interpreter's"  # the first run's environment when --python is not given
+
+
+def first_run_call(copy: Path, cache: Path, python: str = sys.executable) -> dict:
+    """The README's main command in ``copy`` with the interpreter ``python``:
+    with cwd = the copy, ``python -m`` imports the copy's package ahead of
+    the installed one; numba's cache in ``cache`` (NUMBA_CACHE_DIR)."""
+    return {"args": [python, "-m", "research.run"], "cwd": copy,
             "env": {**os.environ, "NUMBA_CACHE_DIR": str(cache)}}
 
 
@@ -815,21 +820,23 @@ def numba_cache_of(cache: Path, maths: Path) -> Path:
     return cache / f"{maths.name}_{hashlib.sha1(str(maths).encode()).hexdigest()}"
 
 
-def first_run(tmp: Path, log=print) -> dict:
+def first_run(tmp: Path, log=print, python: str = sys.executable) -> dict:
     """``python -m research.run`` in a fresh copy of the tree (``fresh_copy``)
     with an empty numba cache: the first run (compiling), then a second one
     (loading the cache). ``compiled_the_copy``: the cache holds the copy's
     kernels, so the copy's package ran, not the installed one."""
     cache = tmp / "numba_cache"
     with fresh_copy(ROOT, tmp / "fresh_clone") as copy:
-        call = first_run_call(copy, cache)
+        call = first_run_call(copy, cache, python)
         commit = subprocess.run(["git", "-C", str(copy), "rev-parse", "HEAD"], capture_output=True,
                                 text=True).stdout.strip() or None
         cold = timed_run(call)
         log(f"  first run: {cold['seconds']:.1f} s")
         warm = timed_run(call)
         compiled_the_copy = numba_cache_of(cache, (copy / "research" / "maths").resolve()).is_dir()
-    return {"command": "python -m research.run", "copy": "git worktree of HEAD" if commit else "copied files",
+    return {"command": "python -m research.run",
+            "python": THIS_ONE if python == sys.executable else "--python's",
+            "copy": "git worktree of HEAD" if commit else "copied files",
             "commit": commit, "cold_s": cold["seconds"], "warm_s": warm["seconds"],
             "says_compiling": cold["says_compiling_at_s"] is not None,
             "says_compiling_at_s": cold["says_compiling_at_s"], "compiled_the_copy": compiled_the_copy,
@@ -1128,7 +1135,8 @@ def render(result: dict) -> str:
     said = (f"said it compiles after {f['says_compiling_at_s']:.1f} s" if f["says_compiling"]
             else "**never said it compiles**")
     lines += [f"## First run of a fresh clone: `{f['command']}`", "",
-              f"- in a {f['copy']}" + (f" ({f['commit']})" if f["commit"] else "") + ", with an empty numba cache: "
+              f"- in a {f['copy']}" + (f" ({f['commit']})" if f["commit"] else "") +
+              f", with {f.get('python', THIS_ONE)} environment and an empty numba cache: "
               f"{f['cold_s']:.1f} s; {said}; the numba cache it wrote: {f['cache_bytes'] / 2**20:.1f} MiB",
               f"- the second run, loading that cache: {f['warm_s']:.2f} s"]
     if not f["compiled_the_copy"]:
@@ -1167,6 +1175,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="[s] skip a size whose planner reset would take longer (default 120, quick 5)")
     parser.add_argument("--profile", action="store_true",
                         help="also cProfile the slowest planner step (the top functions by own time)")
+    parser.add_argument("--python", default=sys.executable,
+                        help="the interpreter of the first and the warm run (default this one); one installed "
+                             "as the README says times what a newcomer runs")
     parser.add_argument("--long-child", nargs=2, metavar=("STEPS", "OUT"), help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.long_child:
@@ -1201,7 +1212,7 @@ def main(argv: list[str] | None = None) -> int:
             initialize_config_dir(version_base="1.3", config_dir=str(CONF)):
         tmp = Path(tmp)
         progress("6. the first run of a fresh clone (first: it compiles on a machine that has nothing else to do)")
-        result["first_run"] = first_run(tmp, progress)
+        result["first_run"] = first_run(tmp, progress, args.python)
         progress("1-2. planner steps and the ORCA reference: set-up")
         cells, result["skipped"], result["skipped_cells"] = step_cells(
             sizes, budget, lo, hi, args.seed, reset_limit, progress)

@@ -279,6 +279,7 @@ def test_the_first_run_command_runs_the_copys_package_with_its_own_numba_cache(t
     call = first_run_call(tmp_path / "copy", tmp_path / "cache")
     assert call["args"] == [sys.executable, "-m", "research.run"] and call["cwd"] == tmp_path / "copy"
     assert call["env"]["NUMBA_CACHE_DIR"] == str(tmp_path / "cache")
+    assert first_run_call(tmp_path / "copy", tmp_path / "cache", "python3.11")["args"][0] == "python3.11"
     # from the copy, python -m finds the copy's research.run before the installed package
     _touch(tmp_path / "copy" / "research" / "__init__.py", 0.0)
     (tmp_path / "copy" / "research" / "__init__.py").write_text("")
