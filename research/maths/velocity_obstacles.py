@@ -202,8 +202,8 @@ def _typed(signature: str):
 def _compile_typed() -> None:
     """Compile (or load from the cache) each typed helper for its signature
     alone, then no other: a caller compiled later converts its arguments to
-    it. Every entry point calls this first (through ``_obstacles``,
-    ``_vec`` or itself)."""
+    it. Every entry point that reaches one calls this first (through
+    ``_obstacles`` or ``_vec``); ``entry_times`` reaches none."""
     while _PENDING:
         dispatcher, signature = _PENDING.pop(0)
         dispatcher.compile(signature)
@@ -1809,8 +1809,6 @@ def entry_times(a, b, cross, gap, radius) -> np.ndarray:
             radius.shape != gap.shape:
         raise ValueError(f"a, b, cross {a.shape}, {b.shape}, {cross.shape}; gap {gap.shape}, radius "
                          f"{radius.shape} disagree")
-    if _PENDING:
-        _compile_typed()
     return _entry_times(a, b, cross, gap, radius)
 
 
