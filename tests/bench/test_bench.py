@@ -47,7 +47,7 @@ def report(tmp_path_factory):
     out = tmp_path_factory.mktemp("bench") / "bench.json"
     args = ["--quick", "--repeats", "3", "--budget", "0", "--long-steps", "50", "--profile", "--out", str(out)]
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(benchmark, "first_run", lambda tmp, log: dict(FIRST_RUN))
+        mp.setattr(benchmark, "first_run", lambda tmp, log, python: dict(FIRST_RUN))
         assert main(args) == 0
     assert not out.with_name(out.name + ".partial").exists()
     return json.loads(out.read_text())
