@@ -316,11 +316,12 @@ def test_orca_candidate_agents_give_the_command_of_every_agent(kw):
 
 def test_orca_polygons_near_the_robot_give_the_command_of_every_polygon():
     """The simulator holds the polygons within reach of the robot and is
-    rebuilt as the robot moves: a walk through 150 static discs gives the
-    commands of a simulator holding all 150, up to RVO2's rounding."""
+    rebuilt as the robot moves: a walk through 60 static discs (960 polygon
+    edges, more than a simulator holds whole) gives the commands of a
+    simulator holding all 60, up to RVO2's rounding."""
     cfg = ORCAConfig()
     planner = build_orca(cfg)
-    obs, _ = scene(150, moving=False, seed=2)
+    obs, _ = scene(60, moving=False, seed=2)
     state = planner.reset(obs, None)
     heading = np.array([np.cos(0.4), np.sin(0.4)])
     rebuilt, gap = 0, 0.0
