@@ -47,7 +47,7 @@ from research.maths.stuck import StuckDetector, StuckState
 from research.planners.apf import field_step
 from research.planners.base import Diagnostics, Forces, Observation
 from research.planners.iapf_mvvo import COLLISION_RISK, ESCAPED, goal_velocity
-from research.planners.vo import arrival_time, choose_velocity, collides_before_goal, within_reach
+from research.planners.vo import choose_velocity, collides_before_goal, goal_entry_time, within_reach
 
 NO_PROGRESS = "no_progress"
 
@@ -79,7 +79,7 @@ def speed_by_ttc(obs: Observation, force: np.ndarray, cfg: VOConfig, horizon: fl
     full = obs.max_speed * force / norm
     ttc = vo.time_to_collision(full, obs.position, obs.radius, obs.obstacle_centers, obs.obstacle_radii,
                                obs.obstacle_velocities, cfg.margin)
-    if cfg.goal_truncation and ttc >= arrival_time(full, obs):
+    if cfg.goal_truncation and ttc >= goal_entry_time(full, obs):
         ttc = math.inf
     return full * min(1.0, ttc / horizon), ttc
 

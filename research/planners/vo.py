@@ -53,20 +53,15 @@ def in_union(v: np.ndarray, obs: Observation, cfg: VOConfig) -> bool:
                        obs.obstacle_velocities, cfg.margin, cfg.horizon)
 
 
-def arrival_time(v: np.ndarray, obs: Observation) -> float:
+def goal_entry_time(v: np.ndarray, obs: Observation) -> float:
     """[s] holding ``v`` (2,) [m/s], when the robot is first within the goal
-    tolerance of the goal (0 if it is already; inf if it never is)."""
-    rx, ry = (obs.position - obs.goal).tolist()
-    vx, vy = float(v[0]), float(v[1])
-    tol = obs.goal_tolerance
-    gap = rx * rx + ry * ry - tol * tol
-    if gap <= 0.0:
+    tolerance of the goal (0 if it is already; inf if it never is): the
+    entry time of the goal's tolerance disc, seen as a static disc the
+    robot's centre must enter (``time_to_collision`` with radius 0)."""
+    if float(np.hypot(*(obs.position - obs.goal))) <= obs.goal_tolerance:
         return 0.0
-    a, b = vx * vx + vy * vy, rx * vx + ry * vy
-    disc = b * b - a * gap
-    if not (b < 0.0 and disc >= 0.0):
-        return math.inf
-    return gap / (math.sqrt(disc) - b)
+    return vo.time_to_collision(v, obs.position, 0.0, obs.goal[None, :], np.array([obs.goal_tolerance]),
+                                np.zeros((1, 2)), 0.0)
 
 
 def collides_before_goal(v: np.ndarray, obs: Observation, cfg: VOConfig, within: float = math.inf) -> bool:
@@ -75,7 +70,7 @@ def collides_before_goal(v: np.ndarray, obs: Observation, cfg: VOConfig, within:
     only a hit before the robot reaches the goal counts."""
     until = min(within, cfg.horizon)
     if cfg.goal_truncation:
-        until = min(until, arrival_time(v, obs))
+        until = min(until, goal_entry_time(v, obs))
     if until <= 0.0:
         return False
     ttc = vo.time_to_collision(v, obs.position, obs.radius, obs.obstacle_centers, obs.obstacle_radii,

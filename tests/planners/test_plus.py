@@ -17,7 +17,7 @@ from research.planners import build_planner
 from research.planners.base import Observation
 from research.planners.iapf_mvvo import IAPFMVVO
 from research.planners.iapf_mvvo_plus import NO_PROGRESS, IAPFMVVOPlus, PlusState, speed_by_ttc
-from research.planners.vo import VOPlanner, arrival_time, choose_velocity, collides_before_goal, within_reach
+from research.planners.vo import VOPlanner, goal_entry_time, choose_velocity, collides_before_goal, within_reach
 from research.world.scenario import build_scenario
 from tests import oracles
 from tests.conftest import Frames, compose_run
@@ -81,11 +81,13 @@ def test_a_force_pointing_away_from_the_goal_keeps_the_proportional_map():
 # -- rule 1 and 2 in research.planners.vo -----------------------------------
 
 
-def test_arrival_time_by_hand():
+def test_goal_entry_time_by_hand():
     obs = observation(goal=(2.0, 0.0))
-    assert arrival_time(np.array([0.5, 0.0]), obs) == pytest.approx(1.9 / 0.5)
-    assert arrival_time(np.array([0.0, 0.5]), obs) == math.inf
-    assert arrival_time(np.array([-0.5, 0.0]), obs) == math.inf
+    assert goal_entry_time(np.array([0.5, 0.0]), obs) == pytest.approx(1.9 / 0.5)
+    assert goal_entry_time(np.array([0.0, 0.5]), obs) == math.inf
+    assert goal_entry_time(np.array([-0.5, 0.0]), obs) == math.inf
+    # within the tolerance (0.1 m) already: 0, whichever way it moves
+    assert goal_entry_time(np.array([-0.5, 0.0]), observation(goal=(0.05, 0.0))) == 0.0
 
 
 def test_vo_mv_drives_straight_at_a_goal_in_front_of_an_obstacle_only_with_goal_aware_truncation():
@@ -128,7 +130,7 @@ def test_a_goal_ray_answer_is_safe_until_the_robot_reaches_the_goal(seed):
             assert not collides_before_goal(velocity, obs, VOConfig(goal_truncation=True))
             discs = oracles.velocity_obstacles(obs.position, RADIUS, obs.obstacle_centers, obs.obstacle_radii,
                                                obs.obstacle_velocities, margin=MARGIN)
-            assert oracles.entry_time(velocity, discs) >= arrival_time(velocity, obs) - 1e-9
+            assert oracles.entry_time(velocity, discs) >= goal_entry_time(velocity, obs) - 1e-9
 
 
 # -- rules 4 and 5: the MVVO-mode detector and the back-off ------------------
