@@ -238,8 +238,9 @@ EVERYTHING = (((VO, "mv_geometry"), (VO, "tg")),
                (VO, "entry_times"), (PF, "field"), (PF, "forces")),
               ((VO, "mv"),))
 # [s] what one part takes to compile on one core, about: the message's
-# estimate (``python -m research.bench``'s compile section measures the whole)
-COMPILE_S = {"mv_geometry": 16, "mv_wedge": 7, "mv_fallback": 4, "mv": 4, "tg": 8, "picture": 2}
+# estimate (``python -m research.bench``'s compile section measures the whole);
+# the first VO part compiles the typed helpers too (velocity_obstacles._typed)
+COMPILE_S = {"mv_geometry": 20, "mv_wedge": 7, "mv_fallback": 4, "mv": 4, "tg": 8, "picture": 2}
 COMPILE_S_OTHER = 1  # [s] each part not listed
 ANNOUNCE_AFTER = 1.0  # [s] of compiling before the line: what a user notices as a pause
 
