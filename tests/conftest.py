@@ -19,15 +19,6 @@ CONF = ROOT / "conf"
 
 register_configs()
 
-# Test files that share a session-scoped fixture run in the same worker
-# process, so that it is built once (the figures' runs and the figures the
-# command line draws from them); every other file is a group of its own, as
-# with --dist loadfile (pyproject.toml's addopts: --dist loadgroup).
-SHARED_WORKER = {
-    "tests/paper_figures/test_figures.py": "paper_figures",
-    "tests/paper_figures/test_fresh.py": "paper_figures",
-}
-
 
 def pytest_configure(config):
     """Before any test worker starts, compile (or load) every numba kernel
@@ -39,13 +30,6 @@ def pytest_configure(config):
     from research.run import compile_kernels
 
     compile_kernels()
-
-
-@pytest.hookimpl(tryfirst=True)  # before pytest-xdist reads the groups
-def pytest_collection_modifyitems(config, items):
-    for item in items:
-        path = item.nodeid.split("::")[0]
-        item.add_marker(pytest.mark.xdist_group(SHARED_WORKER.get(path, path)))
 
 
 def compose_run(overrides: list[str] | None = None, config_dir: Path = CONF):
@@ -139,3 +123,4 @@ def strict_rerun():
     rr.set_strict_mode(True)
     yield
     rr.set_strict_mode(before)
+

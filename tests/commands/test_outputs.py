@@ -133,20 +133,29 @@ def test_same_config_and_seed_give_the_same_metrics_and_log_across_processes(tmp
     assert rrd("compare", str(a / "episode.rrd"), str(c / "episode.rrd")).returncode != 0
 
 
+PARALLEL = ["-m", "scenario=two_static", "planner=iapf_sa", "seed=3,4", "scenario.max_time=40",
+            "hydra.sweep.subdir=s${seed}"]
+
+
+@pytest.fixture(scope="module")
+def basic_sweep(tmp_path_factory) -> Path:
+    """The sweep of PARALLEL through Hydra's basic launcher, once for every launcher compared with it."""
+    out = tmp_path_factory.mktemp("basic")
+    done = cli(*PARALLEL, f"hydra.sweep.dir={out}")
+    assert done.returncode == 0, done.stderr
+    return out
+
+
 @pytest.mark.parametrize("launcher", [
     ["hydra/launcher=joblib"],
     ["hydra/launcher=local"],  # research's process pool, forked workers
     ["hydra/launcher=local", "hydra/sweeper=grid"],  # and research's sweeper
 ], ids=["joblib", "process_pool", "process_pool-grid"])
-def test_parallel_launchers_give_the_same_runs_as_the_basic_launcher(tmp_path, launcher):
-    common = ["-m", "scenario=two_static", "planner=iapf_sa", "seed=3,4", "scenario.max_time=40",
-              "hydra.sweep.subdir=s${seed}"]
-    basic = cli(*common, f"hydra.sweep.dir={tmp_path / 'basic'}")
-    para = cli(*common, *launcher, "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={tmp_path / 'parallel'}")
-    assert basic.returncode == 0, basic.stderr
+def test_parallel_launchers_give_the_same_runs_as_the_basic_launcher(tmp_path, launcher, basic_sweep):
+    para = cli(*PARALLEL, *launcher, "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={tmp_path / 'parallel'}")
     assert para.returncode == 0, para.stderr
     for seed in (3, 4):
-        x, y = tmp_path / "basic" / f"s{seed}", tmp_path / "parallel" / f"s{seed}"
+        x, y = basic_sweep / f"s{seed}", tmp_path / "parallel" / f"s{seed}"
         assert metrics_without_wall_clock(x / "metrics.json") == metrics_without_wall_clock(y / "metrics.json")
         assert rrd("compare", str(x / "episode.rrd"), str(y / "episode.rrd")).returncode == 0
         # the job's record of its config and overrides is the same, whichever launcher ran it

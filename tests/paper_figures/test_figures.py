@@ -21,7 +21,7 @@ from matplotlib.image import imread  # noqa: E402
 from matplotlib.text import Text  # noqa: E402
 
 from tests.conftest import ROOT  # noqa: E402
-from tests.paper_figures.figure_runs import DRAWN, SKIPPED, cli, runs_root  # noqa: E402,F401  (fixtures)
+from tests.paper_figures.conftest import DRAWN, SKIPPED  # noqa: E402
 
 FIGURES = ROOT / "paper_figures"
 
@@ -34,7 +34,7 @@ def texts(fig) -> str:
 # every figure, through the command line
 # --------------------------------------------------------------------------
 
-# Which research modules the CLI loaded (figure_runs.CLI prints them).
+# Which research modules the CLI loaded (conftest.CLI prints them).
 FORBIDDEN_AT_RUNTIME = ("research.planners", "research.episode.simulate", "research.maths", "research.run",
                         "research.world.dynamics", "research.maths.stuck")
 

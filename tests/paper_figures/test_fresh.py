@@ -20,7 +20,7 @@ from paper_figures.freshness import TOLERANCE, compare, explain
 from paper_figures.stamp import KEYS, Stamp, log_digest, read_stamp
 from research.log.reader import load_run
 from tests.conftest import ROOT
-from tests.paper_figures.figure_runs import DRAWN, SKIPPED, cli, runs_root  # noqa: F401  (fixtures)
+from tests.paper_figures.conftest import DRAWN, SKIPPED
 
 
 def figures(args: list[str]) -> subprocess.CompletedProcess:

@@ -1,6 +1,6 @@
 """The runs the figure tests draw from, and the figures drawn from them by
-the command line: built once per test process (session scope), for
-test_figures.py and test_fresh.py."""
+the command line: session-scoped fixtures of this conftest, built once per
+test process and shared by test_figures.py and test_fresh.py."""
 
 from __future__ import annotations
 
