@@ -67,10 +67,10 @@ repeats, block_medians_us), ``growth`` (rows: planner, mode, moving, ratio, q10,
 calls_small, calls_large, table_ratio; [] without N = 10000), ``targets`` (rows: name, kind (the
 case), value, limit, comparison, met), ``logging`` (rows: planner, steps, unlogged_ms, logged_ms, ratio,
 log_us_per_step), ``sweep`` (jobs, command, repeats, runs: [workers, repeat, seconds,
-cpu_s, cores_used, load_before, first_job_s, jobs, jobs_failed, mean_job_s, jobs_in_flight, span_s,
+wall_clock_s (the same span on the wall clock, which file mtimes use), cpu_s, cores_used, load_before, first_job_s, jobs, jobs_failed, mean_job_s, jobs_in_flight, span_s,
 episodes_per_s], best_s: {"1", "2"}, speedup, speedup_median, speedup_of_the_jobs (the shortest spans'
 ratio), joblib: null or {command, runs, speedup}, overhead: null or the breakdown of
-``sweep_overhead``), ``benchmark`` (null with --quick, else command and a run's keys: seconds, cpu_s,
+``sweep_overhead``), ``benchmark`` (null with --quick, else command and a run's keys: seconds, wall_clock_s, cpu_s,
 cores_used, load_before, first_job_s, jobs, jobs_failed, mean_job_s, jobs_in_flight, span_s),
 ``first_run`` (command, python, copy, commit, cold_s, warm_s, says_compiling, says_compiling_at_s,
 compiled_the_copy, cache_bytes), ``long_episode`` (steps, requested_steps,
@@ -585,11 +585,16 @@ def run_sweep(overrides: tuple[str, ...], sweep_dir: Path) -> dict:
                                 stderr=f, env={**os.environ, "HYDRA_FULL_ERROR": "1"})
         _, status, usage = os.wait4(proc.pid, 0)
         seconds = time.perf_counter() - t0
+        # the jobs' times come from file mtimes, which are wall-clock times:
+        # they are compared with this, not with ``seconds``, since a virtual
+        # machine's wall clock is slewed or stepped against the monotonic one
+        wall_clock_s = time.time() - started
     if os.waitstatus_to_exitcode(status) != 0:
         raise RuntimeError(f"the sweep {shown_command(overrides)} failed:\n{err.read_text()[-2000:]}")
     total, markers = read_progress(sweep_dir)
     cpu = usage.ru_utime + usage.ru_stime
-    return {"seconds": seconds, "cpu_s": cpu, "cores_used": cpu / seconds, "load_before": load,
+    return {"seconds": seconds, "wall_clock_s": wall_clock_s, "cpu_s": cpu, "cores_used": cpu / seconds,
+            "load_before": load,
             "first_job_s": first_job_s(sweep_dir, started), "jobs": total if total is not None else len(markers),
             "jobs_failed": sum(m["status"] != "ok" for m in markers.values()), **job_times(sweep_dir)}
 

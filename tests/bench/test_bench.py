@@ -135,7 +135,8 @@ def test_logging_sweep_and_long_episode(report):
     for r in sweep["runs"]:
         assert all(positive(r[k]) for k in ("seconds", "episodes_per_s", "cpu_s", "cores_used", "mean_job_s",
                                             "jobs_in_flight", "span_s", "first_job_s"))
-        assert r["first_job_s"] + r["span_s"] < r["seconds"]  # the jobs lie within the sweep
+        # the jobs lie within the sweep: on the wall clock, which their files' mtimes use
+        assert r["first_job_s"] + r["span_s"] < r["wall_clock_s"]
     assert sweep["speedup_of_the_jobs"] == pytest.approx(sweep["runs"][0]["span_s"] / sweep["runs"][1]["span_s"])
     long = report["long_episode"]
     assert set(long) == LONG_KEYS
