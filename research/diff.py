@@ -102,11 +102,12 @@ def compare(before: Path, after: Path, tolerance: float, common_keys: bool = Fal
             result.report[run] = ["missing before"]
         else:
             x, y = json.loads(a[run].read_text()), json.loads(b[run].read_text())
+            if not differences(x, y, 0.0, one_sided=one_sided):
+                result.exact += 1  # bit for bit, so within any tolerance too
+                continue
             found = differences(x, y, tolerance, one_sided=one_sided)
             if found:
                 result.report[run] = found
-            elif not differences(x, y, 0.0, one_sided=set()):
-                result.exact += 1
     return result
 
 
