@@ -67,11 +67,11 @@ repeats, block_medians_us), ``growth`` (rows: planner, mode, moving, ratio, q10,
 calls_small, calls_large, table_ratio; [] without N = 10000), ``targets`` (rows: name, kind (the
 case), value, limit, comparison, met), ``logging`` (rows: planner, steps, unlogged_ms, logged_ms, ratio,
 log_us_per_step), ``sweep`` (jobs, command, repeats, runs: [workers, repeat, seconds,
-wall_clock_s (the same span on the wall clock, which file mtimes use), cpu_s, cores_used, load_before, first_job_s, jobs, jobs_failed, mean_job_s, jobs_in_flight, span_s,
-episodes_per_s], best_s: {"1", "2"}, speedup, speedup_median, speedup_of_the_jobs (the shortest spans'
+wall_clock_s (the same span on the wall clock, which file mtimes use), cpu_s, cores_used,
+load_before, first_job_s, jobs, jobs_failed, mean_job_s, jobs_in_flight, span_s, episodes_per_s], best_s: {"1", "2"}, speedup, speedup_median, speedup_of_the_jobs (the shortest spans'
 ratio), joblib: null or {command, runs, speedup}, overhead: null or the breakdown of
-``sweep_overhead``), ``benchmark`` (null with --quick, else command and a run's keys: seconds, wall_clock_s, cpu_s,
-cores_used, load_before, first_job_s, jobs, jobs_failed, mean_job_s, jobs_in_flight, span_s),
+``sweep_overhead``), ``benchmark`` (null with --quick, else command and a run's keys: seconds,
+wall_clock_s, cpu_s, cores_used, load_before, first_job_s, jobs, jobs_failed, mean_job_s, jobs_in_flight, span_s),
 ``first_run`` (command, python, copy, commit, cold_s, warm_s, says_compiling, says_compiling_at_s,
 compiled_the_copy, cache_bytes), ``long_episode`` (steps, requested_steps,
 obstacles, planner, outcome, seconds, peak_rss_kib, peak_rss_children_kib,
@@ -1141,7 +1141,7 @@ def render(result: dict) -> str:
             else "**never said it compiles**")
     lines += [f"## First run of a fresh clone: `{f['command']}`", "",
               f"- in a {f['copy']}" + (f" ({f['commit']})" if f["commit"] else "") +
-              f", with {f.get('python', THIS_ONE)} environment and an empty numba cache: "
+              f", with {f['python']} environment and an empty numba cache: "
               f"{f['cold_s']:.1f} s; {said}; the numba cache it wrote: {f['cache_bytes'] / 2**20:.1f} MiB",
               f"- the second run, loading that cache: {f['warm_s']:.2f} s"]
     if not f["compiled_the_copy"]:

@@ -30,11 +30,9 @@ TARGET_KEYS = {"name", "kind", "value", "limit", "comparison", "met"}
 LOG_KEYS = {"planner", "steps", "unlogged_ms", "logged_ms", "ratio", "log_us_per_step"}
 LONG_KEYS = {"steps", "requested_steps", "obstacles", "planner", "outcome", "seconds", "peak_rss_kib",
              "peak_rss_children_kib", "rrd_bytes"}
-FIRST_RUN_KEYS = {"command", "copy", "commit", "cold_s", "warm_s", "says_compiling", "says_compiling_at_s",
-                  "compiled_the_copy", "warm_says_compiling", "cache_bytes"}
 # what the fixture's report gets in place of the fresh clone's first run (tens of seconds of compiling)
-FIRST_RUN = {"command": "python -m research.run", "copy": "git worktree of HEAD", "commit": "0" * 40, "cold_s": 24.0,
-             "warm_s": 2.5, "says_compiling": True, "says_compiling_at_s": 1.5, "compiled_the_copy": True,
+FIRST_RUN = {"command": "python -m research.run", "python": benchmark.THIS_ONE, "copy": "git worktree of HEAD",
+             "commit": "0" * 40, "cold_s": 24.0, "warm_s": 2.5, "says_compiling": True, "says_compiling_at_s": 1.5, "compiled_the_copy": True,
              "warm_says_compiling": False, "cache_bytes": 2**20}
 
 
