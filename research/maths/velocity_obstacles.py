@@ -92,7 +92,6 @@ import math
 import numpy as np
 from numba import njit
 
-
 # numba freezes module globals at compile time: these are constants.
 # MV's tie rule: speeds closer than this are equal and the smaller angle to
 # the goal wins.
@@ -599,7 +598,7 @@ def _truncation_circle(cd, i, horizon):
 
 
 @_typed("int64(float64[:, ::1], int64, float64, float64, float64, float64, float64, float64, float64, "
-      "float64, float64, float64, float64[::1], float64, boolean, float64)")
+        "float64, float64, float64, float64[::1], float64, boolean, float64)")
 def _line_line(vb, nv, p1x, p1y, d1x, d1y, lo1, p2x, p2y, d2x, d2y, lo2, rv, tol, along, floor):
     """Crossing of the rays p + lambda d, lambda >= lo, written to row nv of
     ``vb`` when in RV (slack ``tol``) and faster than ``floor``. Returns the
@@ -619,7 +618,7 @@ def _line_line(vb, nv, p1x, p1y, d1x, d1y, lo1, p2x, p2y, d2x, d2y, lo2, rv, tol
 
 
 @_typed("int64(float64[:, ::1], int64, float64, float64, float64, float64, float64, float64, float64, "
-      "float64, float64, float64[::1], float64, float64)")
+        "float64, float64, float64[::1], float64, float64)")
 def _line_circle(vb, nv, px, py, dx, dy, lo, cx, cy, radius, sign, rv, tol, floor):
     """One of the two crossings (``sign``) of a ray and a circle; a
     near-tangent pair gives the tangent point. The along column holds the ray
@@ -641,7 +640,7 @@ def _line_circle(vb, nv, px, py, dx, dy, lo, cx, cy, radius, sign, rv, tol, floo
 
 
 @_typed("int64(float64[:, ::1], int64, float64, float64, float64, float64, float64, float64, float64, "
-      "float64[::1], float64, float64, boolean)")
+        "float64[::1], float64, float64, boolean)")
 def _circle_circle(vb, nv, c1x, c1y, r1, c2x, c2y, r2, sign, rv, tol, floor, in_rv_only):
     """One of the two crossings (``sign``: + the left of c1 -> c2) of two
     circles; kept when in RV (slack ``tol``) and faster than ``floor``, or

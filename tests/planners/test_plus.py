@@ -17,7 +17,7 @@ from research.planners import build_planner
 from research.planners.base import Observation
 from research.planners.iapf_mvvo import IAPFMVVO
 from research.planners.iapf_mvvo_plus import NO_PROGRESS, IAPFMVVOPlus, PlusState, speed_by_ttc
-from research.planners.vo import VOPlanner, goal_entry_time, choose_velocity, collides_before_goal, within_reach
+from research.planners.vo import VOPlanner, choose_velocity, collides_before_goal, goal_entry_time, within_reach
 from research.world.scenario import build_scenario
 from tests import oracles
 from tests.conftest import Frames, compose_run
