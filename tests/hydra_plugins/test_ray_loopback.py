@@ -53,8 +53,11 @@ def test_a_ray_local_sweep_listens_on_loopback_only_and_leaves_no_process(tmp_pa
     with open(log, "w") as out:
         proc = subprocess.Popen(cmd, cwd=ROOT, env=env, start_new_session=True, stdout=out, stderr=subprocess.STDOUT)
     root = psutil.Process(proc.pid)
-    seen = {}  # pid -> (process, its command line when first seen)
-    sockets = {}  # (pid, protocol, ip, port) -> command line
+    # pid -> (process, every command line it showed): caught between fork and
+    # exec a process shows its parent's or none, and a worker renames itself
+    # after its task, so no single reading names it
+    seen = {}
+    sockets = {}  # (pid, protocol, ip, port) -> that pid's command lines, as they grow
     deadline = time.monotonic() + 300
     try:
         while proc.poll() is None and time.monotonic() < deadline:  # Ray's servers live for the whole sweep: many polls
@@ -64,7 +67,7 @@ def test_a_ray_local_sweep_listens_on_loopback_only_and_leaves_no_process(tmp_pa
                 break
             for p in tree:
                 try:
-                    seen.setdefault(p.pid, (p, " ".join(p.cmdline())))
+                    seen.setdefault(p.pid, (p, set()))[1].add(" ".join(p.cmdline()))
                     for s in listening(p, psutil):
                         sockets.setdefault((p.pid, *s), seen[p.pid][1])
                 except (psutil.NoSuchProcess, psutil.ZombieProcess):
@@ -85,11 +88,12 @@ def test_a_ray_local_sweep_listens_on_loopback_only_and_leaves_no_process(tmp_pa
     for m in swept.runs:
         from_log = metrics_from_log(load_run(m["_dir"] / "episode.rrd"))
         assert from_log["outcome"] == m["outcome"] and from_log["path_length"] == m["path_length"]
-    lines = {key: f"{key[1]} {key[2]}:{key[3]}  pid {key[0]} {cmd[:120]}" for key, cmd in sorted(sockets.items())}
+    lines = {key: f"{key[1]} {key[2]}:{key[3]}  pid {key[0]} {' | '.join(sorted(c[:120] for c in cmds if c))}"
+             for key, cmds in sorted(sockets.items())}
     # the poll saw the instance: the GCS, the raylet and a worker each serve on a port
     # (a worker is seen before or after it names itself after its task)
     for parts in (["gcs_server"], ["raylet/raylet"], ["workers/default_worker.py", "ray::IDLE", "ray::_run_job"]):
-        assert any(part in cmd for cmd in sockets.values() for part in parts), \
+        assert any(part in cmd for cmds in sockets.values() for cmd in cmds for part in parts), \
             f"no listening {parts} process seen:\n" + "\n".join(lines.values())
     beyond = [line for key, line in lines.items() if not bound_to_loopback(key[2])]
     assert beyond == [], "listening beyond loopback:\n" + "\n".join(beyond)
@@ -101,7 +105,7 @@ def test_a_ray_local_sweep_listens_on_loopback_only_and_leaves_no_process(tmp_pa
             return False
 
     def left():
-        return [cmd for p, cmd in seen.values() if alive(p)]
+        return [" | ".join(sorted(c for c in cmds if c)) for p, cmds in seen.values() if alive(p)]
 
     assert wait_for(lambda: not left() and not alive_in_group(proc.pid), timeout=15), \
         f"outlived the sweep: {[cmd[:120] for cmd in left()]} (process group: {alive_in_group(proc.pid)})"
