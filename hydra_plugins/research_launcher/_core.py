@@ -7,9 +7,10 @@ Only the public API of ``multiprocessing`` is used: ``Process`` of the
 the launching process, so it starts with Hydra's state (the config loader,
 the sweep's config, the task function) in its memory: nothing of it is
 pickled. A job goes to a worker as its number and override strings; the
-worker composes the job's config and runs it exactly as Hydra's joblib
-launcher does (``load_sweep_config``, ``run_job``) and sends back the
-``JobReturn``.
+worker gets the job's config from its ``Composer`` (Hydra's
+``load_sweep_config``, or a copy of an earlier job's config where that is
+the same), runs it as Hydra's joblib launcher does (``run_job``) and sends
+back the ``JobReturn``. ``Lanes`` decides which worker runs which job.
 
 A worker dies with the launching process: on Linux it asks the kernel for
 SIGKILL when its parent dies (``prctl(PR_SET_PDEATHSIG)`` through ctypes),
@@ -27,7 +28,6 @@ import sys
 import threading
 import time
 import traceback
-from collections import deque
 from multiprocessing.connection import wait
 from typing import Optional, Sequence
 
@@ -76,7 +76,7 @@ def _interrupted(signum, frame):
     raise KeyboardInterrupt
 
 
-def _worker(conn, parent_pid: int, state: tuple, warm_up: Optional[str]) -> None:
+def _worker(conn, parent_pid: int, state: tuple, warm_up: Optional[str], reuse: bool) -> None:
     """A worker's life: warm up, then run the jobs it is sent until it is
     sent None. Idle, it ignores SIGINT (the launching process decides)."""
     die_with_parent(parent_pid)
@@ -93,6 +93,7 @@ def _worker(conn, parent_pid: int, state: tuple, warm_up: Optional[str]) -> None
     # loads) out of the collector's scans: a job allocates enough to run the
     # full collection a few times
     gc.freeze()
+    composer = Composer(hydra_context, config, reuse)
     while True:
         try:
             task = conn.recv()
@@ -103,7 +104,7 @@ def _worker(conn, parent_pid: int, state: tuple, warm_up: Optional[str]) -> None
         idx, overrides = task
         signal.signal(signal.SIGINT, _interrupted)
         try:
-            ret = execute_job(idx, overrides, hydra_context, config, task_function)
+            ret = execute_job(idx, overrides, hydra_context, config, task_function, composer)
         except KeyboardInterrupt:
             return  # the job cleaned up; the launching process is stopping the sweep
         finally:
@@ -111,16 +112,134 @@ def _worker(conn, parent_pid: int, state: tuple, warm_up: Optional[str]) -> None
         conn.send(sendable(ret))
 
 
-def execute_job(idx: int, overrides: Sequence[str], hydra_context, config, task_function) -> JobReturn:
-    """One job, as hydra_joblib_launcher's ``execute_job`` runs it, less its
-    ``HydraConfig.set_config``: ``run_job`` sets the job's config itself
-    before it reads it, and each set is a deep copy."""
+class Composer:
+    """Each job's config, as Hydra's ``load_sweep_config`` composes it, for
+    less: a job that differs from an earlier one only in the values of plain
+    config keys (``seed=3`` after ``seed=2``) gets a copy of that job's
+    composed config with those values set, as Hydra sets a value override
+    once the defaults are merged (``OmegaConf.update``); every other job is
+    composed by Hydra. Composing costs about 20 times a copy, and a sweep of
+    short episodes spends a third of its time in it otherwise.
+
+    A key qualifies only if it is no config group, no ``hydra`` key and is
+    left out of ``hydra.job.override_dirname`` (its exclude_keys), its value
+    a scalar, its override plain (no ``+``, ``++``, ``~`` or ``@``) and given
+    once; where setting it fails, Hydra composes the job and reports the
+    error. The first copy a worker makes is also composed by Hydra and
+    compared: if they differ (a Hydra release composing otherwise), the
+    worker says so and lets Hydra compose every job."""
+
+    LIMIT = 64  # composed configs kept; a grid's innermost parameter needs one
+
+    def __init__(self, hydra_context, config, reuse: bool = True) -> None:
+        self.context = hydra_context
+        self.config = config
+        self.reuse = reuse
+        self.checked = False
+        self.templates: dict[tuple, tuple[list, object]] = {}
+        self._groups: Optional[frozenset] = None
+
+    def compose(self, overrides: Sequence[str]):
+        parsed = self._parse(overrides) if self.reuse else None
+        shape = None if parsed is None else tuple(
+            ("value", o.key_or_group) if plain else ("line", o.input_line) for o, plain in parsed)
+        if shape is not None and shape in self.templates:
+            derived = self._derive(*self.templates[shape], parsed)
+            if derived is not None:
+                if self.checked:
+                    return derived
+                composed = self.context.config_loader.load_sweep_config(self.config, list(overrides))
+                self._check(derived, composed, overrides)
+                return composed
+        config = self.context.config_loader.load_sweep_config(self.config, list(overrides))
+        if shape is not None and self.reuse:
+            import copy
+
+            while len(self.templates) >= self.LIMIT:
+                del self.templates[next(iter(self.templates))]
+            self.templates[shape] = (parsed, copy.deepcopy(config))
+        return config
+
+    def _parse(self, overrides: Sequence[str]) -> Optional[list]:
+        """Each override and whether it qualifies (class docstring); None if
+        Hydra's parser refuses one (Hydra then reports it)."""
+        from hydra.core.override_parser.overrides_parser import OverridesParser
+
+        try:
+            parsed = OverridesParser.create().parse_overrides(list(overrides))
+        except Exception:  # noqa: BLE001  Hydra's composition raises it with its own message
+            return None
+        keys = [o.key_or_group for o in parsed]
+        return [(o, keys.count(o.key_or_group) == 1 and self._plain(o)) for o in parsed]
+
+    def _plain(self, o) -> bool:
+        return (o.package is None and not (o.is_delete() or o.is_add() or o.is_force_add())
+                and not o.is_hydra_override() and not o.is_sweep_override()
+                and isinstance(o.value(), (str, int, float, bool, type(None)))
+                and o.key_or_group not in self.groups())
+
+    def groups(self) -> frozenset:
+        """Every config group of the config's search path ("planner", "hydra/launcher", ...)."""
+        if self._groups is None:
+            found, todo = set(), [""]
+            while todo:
+                parent = todo.pop()
+                for name in self.context.config_loader.list_groups(parent):
+                    group = f"{parent}/{name}" if parent else name
+                    found.add(group)
+                    todo.append(group)
+            self._groups = frozenset(found)
+        return self._groups
+
+    @staticmethod
+    def _derive(template_parsed: list, template, parsed: list):
+        """``template``'s copy with ``parsed``'s plain values set, or None
+        where that fails or a key is one ``override_dirname`` names."""
+        import copy
+
+        from omegaconf import OmegaConf
+
+        excluded = set(template.hydra.job.config.override_dirname.exclude_keys)
+        config = copy.deepcopy(template)
+        task = config.hydra.overrides.task
+        try:
+            for (old, plain), (new, _) in zip(template_parsed, parsed):
+                if not plain or old.input_line == new.input_line:
+                    continue
+                if new.key_or_group not in excluded or list(task).count(old.input_line) != 1:
+                    return None
+                OmegaConf.update(config, new.key_or_group, new.value(), merge=True)
+                task[list(task).index(old.input_line)] = new.input_line
+        except Exception:  # noqa: BLE001  Hydra composes the job and reports what is wrong
+            return None
+        return config
+
+    def _check(self, derived, composed, overrides: Sequence[str]) -> None:
+        from omegaconf import OmegaConf
+
+        self.checked = True
+        if OmegaConf.to_container(derived, resolve=False) != OmegaConf.to_container(composed, resolve=False):
+            self.reuse = False
+            self.templates.clear()
+            log.warning("hydra.launcher.reuse_composition: a copied config differs from Hydra's composition "
+                        f"of the same job ({' '.join(overrides)}); this worker lets Hydra compose every job")
+
+
+def execute_job(idx: int, overrides: Sequence[str], hydra_context, config, task_function,
+                composer: Optional[Composer] = None) -> JobReturn:
+    """One job, as hydra_joblib_launcher's ``execute_job`` runs it (its
+    config from ``composer``, Hydra's ``load_sweep_config`` without one),
+    less its ``HydraConfig.set_config``: ``run_job`` sets the job's config
+    itself before it reads it, and each set is a deep copy."""
     from hydra.core.utils import run_job, setup_globals
     from omegaconf import open_dict
 
     setup_globals()
     try:
-        sweep_config = hydra_context.config_loader.load_sweep_config(config, list(overrides))
+        if composer is None:
+            sweep_config = hydra_context.config_loader.load_sweep_config(config, list(overrides))
+        else:
+            sweep_config = composer.compose(overrides)
     except Exception as err:  # noqa: BLE001  a combination the sweeper's check did not compose
         return failed(overrides, err)
     with open_dict(sweep_config):
@@ -165,9 +284,9 @@ def _error_of(ret: JobReturn) -> BaseException:
 class Worker:
     """One forked worker process and the launching process's end of its pipe."""
 
-    def __init__(self, context, state: tuple, warm_up: Optional[str]) -> None:
+    def __init__(self, context, state: tuple, warm_up: Optional[str], reuse: bool) -> None:
         self.conn, child = context.Pipe()
-        self.process = context.Process(target=_worker, args=(child, os.getpid(), state, warm_up),
+        self.process = context.Process(target=_worker, args=(child, os.getpid(), state, warm_up, reuse),
                                        name="sweep-worker", daemon=True)
         self.process.start()
         child.close()
@@ -186,20 +305,45 @@ class Worker:
         self.conn.close()
 
 
+class Lanes:
+    """Which job a worker runs next: each worker its own run of consecutive
+    jobs (a grid's innermost parameter varies fastest, so neighbouring jobs
+    differ in one value and a worker copies its last config for them,
+    ``Composer``), and a worker whose run is done takes the later half of
+    the longest run left, so none idles while another has jobs waiting."""
+
+    def __init__(self, jobs: int, workers: int) -> None:
+        bounds = [jobs * k // workers for k in range(workers + 1)]
+        self.runs = [[bounds[k], bounds[k + 1]] for k in range(workers)]  # [next, end) per worker
+
+    def next(self, worker: int) -> Optional[int]:
+        run = self.runs[worker]
+        if run[0] == run[1]:
+            longest = max(self.runs, key=lambda r: r[1] - r[0])
+            left = longest[1] - longest[0]
+            if left == 0:
+                return None
+            run[:] = [longest[0] + left // 2, longest[1]]
+            longest[1] = run[0]
+        run[0] += 1
+        return run[0] - 1
+
+
 class Pool:
     """``workers`` forked processes, each replaced by a fresh one after
     ``jobs_per_worker`` jobs (None: never)."""
 
     def __init__(self, state: tuple, workers: int, warm_up: Optional[str] = None,
-                 jobs_per_worker: Optional[int] = None) -> None:
+                 jobs_per_worker: Optional[int] = None, reuse_composition: bool = True) -> None:
         import multiprocessing
 
         self.context = multiprocessing.get_context("fork")
         self.state, self.warm_up, self.jobs_per_worker = state, warm_up, jobs_per_worker
+        self.reuse = reuse_composition
         self.workers: list[Worker] = []
         try:
             for _ in range(workers):
-                self.workers.append(Worker(self.context, state, warm_up))
+                self.workers.append(Worker(self.context, state, warm_up, self.reuse))
         except BaseException:
             self.stop()
             raise
@@ -209,11 +353,11 @@ class Pool:
         dies stops the sweep with an error naming the jobs that did not
         finish; an interrupt stops the workers and is raised."""
         results: list[Optional[JobReturn]] = [None] * len(job_overrides)
-        todo = deque(range(len(job_overrides)))
+        lanes = Lanes(len(job_overrides), len(self.workers))
         try:
-            for w in self.workers:
-                if todo:
-                    i = todo.popleft()
+            for slot, w in enumerate(self.workers):
+                i = lanes.next(slot)
+                if i is not None:
                     w.give(i, initial_job_idx + i, job_overrides[i])
             while any(w.job is not None for w in self.workers):
                 busy = {w.conn: w for w in self.workers if w.job is not None}
@@ -230,13 +374,15 @@ class Pool:
                     results[w.job] = ret
                     w.job = None
                     w.jobs_done += 1
-                    if todo and self.jobs_per_worker is not None and w.jobs_done >= self.jobs_per_worker:
+                    slot = self.workers.index(w)
+                    i = lanes.next(slot)
+                    if i is None:
+                        continue
+                    if self.jobs_per_worker is not None and w.jobs_done >= self.jobs_per_worker:
                         # a fresh worker for the next jobs: memory a worker
                         # keeps from job to job stays bounded
                         w = self._replace(w)
-                    if todo:
-                        i = todo.popleft()
-                        w.give(i, initial_job_idx + i, job_overrides[i])
+                    w.give(i, initial_job_idx + i, job_overrides[i])
         except BaseException:
             self.stop()
             raise
@@ -244,7 +390,7 @@ class Pool:
 
     def _replace(self, old: Worker) -> Worker:
         old.retire()
-        new = Worker(self.context, self.state, self.warm_up)
+        new = Worker(self.context, self.state, self.warm_up, self.reuse)
         self.workers[self.workers.index(old)] = new
         return new  # the old one exits by itself; multiprocessing reaps it
 

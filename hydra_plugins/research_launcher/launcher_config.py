@@ -24,6 +24,12 @@ class ProcessPoolLauncherConf:
     # threads and about 1.3 MB per log written. The replacement is forked
     # while the other workers go on, and warms up again (about 1 s).
     jobs_per_worker: Optional[int] = 200
+    # A job that differs from one its worker composed earlier only in plain
+    # config values excluded from hydra.job.override_dirname (a grid's seed)
+    # gets a copy of that config with the values set instead of a fresh
+    # composition by Hydra: the same config for a twentieth of the cost
+    # (_core.Composer says when it applies). false: Hydra composes every job.
+    reuse_composition: bool = True
 
 
 ConfigStore.instance().store(

@@ -12,8 +12,11 @@ Hydra's ``JobReturn`` (``_core``).
 
 The workers are started at the launcher's setup, so their warm-up (rerun's
 import, numba's cached kernels: ``warm_up``) runs while the sweeper checks
-the sweep's configs. Each worker composes its own jobs' configs, in
-parallel, with Hydra's ``load_sweep_config``, and runs them with Hydra's
+the sweep's configs. Each worker runs its own run of consecutive jobs
+(taking half of another's when its own is done) and composes their configs,
+in parallel, with Hydra's ``load_sweep_config``, or copies its previous
+job's config where the two differ only in plain values such as a grid's
+seed (``reuse_composition``, ``_core.Composer``); it runs them with Hydra's
 ``run_job``, as the joblib launcher does: job directories, ``.hydra/``
 files, logging and callbacks are Hydra's. Results come back in the order of
 the jobs. A job that raises is a failed ``JobReturn``, as in every Hydra
@@ -36,7 +39,8 @@ from omegaconf import DictConfig
 
 
 class ProcessPoolLauncher(Launcher):
-    def __init__(self, n_jobs: int = -1, warm_up: Optional[str] = None, jobs_per_worker: Optional[int] = 200) -> None:
+    def __init__(self, n_jobs: int = -1, warm_up: Optional[str] = None, jobs_per_worker: Optional[int] = 200,
+                 reuse_composition: bool = True) -> None:
         from ._core import platform_has_fork, worker_count
 
         worker_count(n_jobs, 1)  # refuses a bad n_jobs now
@@ -50,6 +54,7 @@ class ProcessPoolLauncher(Launcher):
         self.n_jobs = n_jobs
         self.warm_up = warm_up
         self.jobs_per_worker = jobs_per_worker
+        self.reuse_composition = reuse_composition
         self.config: Optional[DictConfig] = None
         self.pool = None
 
@@ -72,7 +77,7 @@ class ProcessPoolLauncher(Launcher):
     def _start(self) -> None:
         from ._core import Pool
 
-        self.pool = Pool(self.state, self.workers, self.warm_up, self.jobs_per_worker)
+        self.pool = Pool(self.state, self.workers, self.warm_up, self.jobs_per_worker, self.reuse_composition)
         weakref.finalize(self, self.pool.stop)
 
     def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> Sequence[JobReturn]:

@@ -8,6 +8,7 @@ launcher is in tests/commands/test_outputs.py and test_sweep_configs.py."""
 
 import json
 import os
+import random
 import signal
 import subprocess
 import sys
@@ -169,7 +170,7 @@ def test_ctrl_c_leaves_no_process(app, when):
     assert proc.returncode != 0
     assert wait_for(lambda: not alive_in_group(proc.pid), timeout=10)
     started = {p.name for p in (app.dir / "out").glob("started_*")}
-    assert started == (set() if when == "warming up" else {"started_0", "started_1"})
+    assert started == (set() if when == "warming up" else {"started_0", "started_2"})  # each worker's first
     assert app.outputs() == {}
 
 
@@ -194,6 +195,27 @@ def test_results_come_back_in_job_order(tmp_path):
     r = subprocess.run([sys.executable, str(probe)], capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "[10, 11, 12, 13]"
+
+
+@pytest.mark.parametrize("jobs,workers", [(800, 2), (7, 3), (1, 2), (0, 2), (5, 1), (200, 8)])
+def test_lanes_give_each_job_once_in_runs_and_no_worker_idles_while_jobs_wait(jobs, workers):
+    rng = random.Random(jobs * 31 + workers)
+    lanes = _core.Lanes(jobs, workers)
+    running = {w: lanes.next(w) for w in range(workers)}
+    if jobs >= workers:  # each worker starts at the front of its own share
+        assert [running[w] for w in range(workers)] == [jobs * w // workers for w in range(workers)]
+    given, switches = [j for j in running.values() if j is not None], 0
+    while any(j is not None for j in running.values()):
+        w = rng.choice([w for w, j in running.items() if j is not None])  # some busy worker finishes
+        j = lanes.next(w)
+        if j is None:
+            assert len(given) == jobs  # nothing waits while a worker goes idle
+        elif j != running[w] + 1:
+            switches += 1
+        running[w] = j
+        given += [j] if j is not None else []
+    assert sorted(given) == list(range(jobs))
+    assert switches <= 2 * workers * max(1, jobs).bit_length()  # runs stay long: a steal halves a run
 
 
 def test_worker_count():
