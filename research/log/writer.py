@@ -244,6 +244,10 @@ FILL_DEPTH = {DANGEROUS: -0.01, TOO_FAST: -0.02, REACHABLE: -0.03}
 # The fills cover FILL_REACH times the velocity window: a view wider or
 # taller than square shows the window and more, filled to its border.
 FILL_REACH = 2.0
+# Cones clipped and fanned at once [count]: a chunk of a VO planner's frames
+# holds tens of thousands, and in one pass their arrays outgrow the cache
+# (four times slower per cone than in blocks of this size).
+FILL_BLOCK = 4096
 
 BLUE = (40, 110, 255)
 ROBOT_COLOR = (255, 170, 0)
@@ -1439,8 +1443,12 @@ class _RobotLog:
         """The cones of a chunk's frames filled within FILL_REACH velocity
         windows, and their edges up to that square's border (see ``clip_to_square``, ``ray_segments``)."""
         half = FILL_REACH * velocity_window(self.scenario.max_speed, self.scenario.max_accel * self.dt)
-        polygons, counts = clip_to_square(cone_triangles(apex, left, right, half), half)
-        triangles, per_cone = fan_triangles(polygons, counts)
+        cones = cone_triangles(apex, left, right, half)
+        # each cone is clipped alone: in blocks (FILL_BLOCK) the result is the same
+        fans = [fan_triangles(*clip_to_square(cones[i:i + FILL_BLOCK], half))
+                for i in range(0, max(len(cones), 1), FILL_BLOCK)]
+        triangles = np.concatenate([t for t, _ in fans])
+        per_cone = np.concatenate([n for _, n in fans])
         first = np.concatenate([[0], np.cumsum(n_cones)])  # the frames' first cones
         per_frame = np.concatenate([[0], np.cumsum(per_cone)])[first]
         c.send_sometimes(DANGEROUS, 3 * np.diff(per_frame),

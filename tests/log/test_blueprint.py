@@ -416,6 +416,24 @@ def test_a_vo_frame_logs_its_fill_and_a_frame_without_cones_clears_it(hybrid_log
     assert rows[25] == 0 and all(rows[k] > 0 and rows[k] % 3 == 0 for k in range(10, 25))
 
 
+def test_the_fills_are_the_same_clipped_in_blocks(tmp_path, monkeypatch, hybrid_log):
+    """A chunk's cones are clipped in blocks of FILL_BLOCK: blocks of 2 log
+    the same meshes and edges as blocks larger than the chunk."""
+    def fills(path):
+        reader = RrdReader(path)
+        out = {}
+        for chunk in reader.stream(store=reader.recordings()[0]):
+            if chunk.entity_path.lstrip("/") in (R.DANGEROUS, R.CONE_EDGES) and not chunk.is_static:
+                batch = chunk.to_record_batch()
+                data = [n for n in batch.schema.names if n.startswith(("Mesh3D:vertex_positions", "LineStrips2D:strips"))]
+                out[chunk.entity_path] = [batch.column(n).to_pylist() for n in data]
+        return out
+
+    monkeypatch.setattr(R, "FILL_BLOCK", 2)
+    blocked = fills(record(tmp_path / "episode.rrd", Hybrid()))
+    assert blocked == fills(hybrid_log) and len(blocked) == 2 and all(blocked.values())
+
+
 def test_disc_and_ring_fills_cover_their_regions():
     rng = np.random.default_rng(2)
     points = rng.uniform(-2.0, 2.0, (4000, 2))
