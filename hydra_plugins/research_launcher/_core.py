@@ -152,7 +152,7 @@ class Composer:
                 self._check(derived, composed, overrides)
                 return composed
         config = self.context.config_loader.load_sweep_config(self.config, list(overrides))
-        if shape is not None and self.reuse:
+        if shape is not None and self.reuse and self._copyable(config, parsed):
             import copy
 
             while len(self.templates) >= self.LIMIT:
@@ -192,21 +192,27 @@ class Composer:
         return self._groups
 
     @staticmethod
+    def _copyable(config, parsed: list) -> bool:
+        """Whether jobs like this one can be copies of its config: none of
+        its plain keys names the run's directory (``override_dirname``)."""
+        excluded = set(config.hydra.job.config.override_dirname.exclude_keys)
+        return all(o.key_or_group in excluded for o, plain in parsed if plain)
+
+    @staticmethod
     def _derive(template_parsed: list, template, parsed: list):
         """``template``'s copy with ``parsed``'s plain values set, or None
-        where that fails or a key is one ``override_dirname`` names."""
+        where setting one fails."""
         import copy
 
         from omegaconf import OmegaConf
 
-        excluded = set(template.hydra.job.config.override_dirname.exclude_keys)
         config = copy.deepcopy(template)
         task = config.hydra.overrides.task
         try:
             for (old, plain), (new, _) in zip(template_parsed, parsed):
                 if not plain or old.input_line == new.input_line:
                     continue
-                if new.key_or_group not in excluded or list(task).count(old.input_line) != 1:
+                if list(task).count(old.input_line) != 1:
                     return None
                 OmegaConf.update(config, new.key_or_group, new.value(), merge=True)
                 task[list(task).index(old.input_line)] = new.input_line

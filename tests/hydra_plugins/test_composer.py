@@ -102,7 +102,7 @@ def test_a_sweep_stamped_with_its_start_time_keeps_that_stamp(loader):
     assert copies == 1
     # a seed override_dirname names (Hydra's default) changes the run's name: composed afresh
     composer, copies = check_jobs(loader, master(loader, "planner=iapf"), jobs)
-    assert copies == 0
+    assert copies == 0 and not composer.templates  # nor kept for copying
 
 
 @pytest.mark.parametrize("jobs", [
