@@ -104,7 +104,7 @@ def _worker(conn, parent_pid: int, state: tuple, warm_up: Optional[str], reuse: 
         idx, overrides = task
         signal.signal(signal.SIGINT, _interrupted)
         try:
-            ret = execute_job(idx, overrides, hydra_context, config, task_function, composer)
+            ret = execute_job(idx, overrides, hydra_context, task_function, composer)
         except KeyboardInterrupt:
             return  # the job cleaned up; the launching process is stopping the sweep
         finally:
@@ -138,6 +138,7 @@ class Composer:
         self.checked = False
         self.templates: dict[tuple, tuple[list, object]] = {}
         self._groups: Optional[frozenset] = None
+        self._parser = None
 
     def compose(self, overrides: Sequence[str]):
         parsed = self._parse(overrides) if self.reuse else None
@@ -152,7 +153,7 @@ class Composer:
                 self._check(derived, composed, overrides)
                 return composed
         config = self.context.config_loader.load_sweep_config(self.config, list(overrides))
-        if shape is not None and self.reuse and self._copyable(config, parsed):
+        if shape is not None and self._copyable(config, parsed):
             import copy
 
             while len(self.templates) >= self.LIMIT:
@@ -163,10 +164,12 @@ class Composer:
     def _parse(self, overrides: Sequence[str]) -> Optional[list]:
         """Each override and whether it qualifies (class docstring); None if
         Hydra's parser refuses one (Hydra then reports it)."""
-        from hydra.core.override_parser.overrides_parser import OverridesParser
+        if self._parser is None:
+            from hydra.core.override_parser.overrides_parser import OverridesParser
 
+            self._parser = OverridesParser.create()
         try:
-            parsed = OverridesParser.create().parse_overrides(list(overrides))
+            parsed = self._parser.parse_overrides(list(overrides))
         except Exception:  # noqa: BLE001  Hydra's composition raises it with its own message
             return None
         keys = [o.key_or_group for o in parsed]
@@ -208,14 +211,15 @@ class Composer:
 
         config = copy.deepcopy(template)
         task = config.hydra.overrides.task
+        lines = list(task)
         try:
             for (old, plain), (new, _) in zip(template_parsed, parsed):
                 if not plain or old.input_line == new.input_line:
                     continue
-                if list(task).count(old.input_line) != 1:
+                if lines.count(old.input_line) != 1:
                     return None
                 OmegaConf.update(config, new.key_or_group, new.value(), merge=True)
-                task[list(task).index(old.input_line)] = new.input_line
+                task[lines.index(old.input_line)] = new.input_line
         except Exception:  # noqa: BLE001  Hydra composes the job and reports what is wrong
             return None
         return config
@@ -231,21 +235,17 @@ class Composer:
                         f"of the same job ({' '.join(overrides)}); this worker lets Hydra compose every job")
 
 
-def execute_job(idx: int, overrides: Sequence[str], hydra_context, config, task_function,
-                composer: Optional[Composer] = None) -> JobReturn:
+def execute_job(idx: int, overrides: Sequence[str], hydra_context, task_function, composer: Composer) -> JobReturn:
     """One job, as hydra_joblib_launcher's ``execute_job`` runs it (its
-    config from ``composer``, Hydra's ``load_sweep_config`` without one),
-    less its ``HydraConfig.set_config``: ``run_job`` sets the job's config
-    itself before it reads it, and each set is a deep copy."""
+    config from ``composer``), less its ``HydraConfig.set_config``:
+    ``run_job`` sets the job's config itself before it reads it, and each
+    set is a deep copy."""
     from hydra.core.utils import run_job, setup_globals
     from omegaconf import open_dict
 
     setup_globals()
     try:
-        if composer is None:
-            sweep_config = hydra_context.config_loader.load_sweep_config(config, list(overrides))
-        else:
-            sweep_config = composer.compose(overrides)
+        sweep_config = composer.compose(overrides)
     except Exception as err:  # noqa: BLE001  a combination the sweeper's check did not compose
         return failed(overrides, err)
     with open_dict(sweep_config):

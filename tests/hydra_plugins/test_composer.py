@@ -21,9 +21,20 @@ from tests.conftest import CONF
 HYDRA = ["hydra/launcher=local", "hydra/sweeper=grid"]
 
 
-class Context:  # what a launcher is handed: only its config loader is used
+class Context:
+    """What a launcher is handed (only its config loader is used), counting
+    the compositions Hydra is asked for."""
+
     def __init__(self, loader):
-        self.config_loader = loader
+        self.config_loader = self
+        self.loader, self.compositions = loader, 0
+
+    def load_sweep_config(self, *args):
+        self.compositions += 1
+        return self.loader.load_sweep_config(*args)
+
+    def list_groups(self, parent):
+        return self.loader.list_groups(parent)
 
 
 @pytest.fixture(scope="module")
@@ -55,11 +66,11 @@ def assert_same(ours, theirs, path="cfg"):
 
 
 def check_jobs(loader, master_cfg, jobs):
-    """Every job's config from one Composer against Hydra's; how many were copies."""
-    composer = Composer(Context(loader), master_cfg)
-    copies = 0
+    """Every job's config from one Composer against Hydra's; how many were
+    copies (the jobs Hydra was not asked to compose)."""
+    context = Context(loader)
+    composer = Composer(context, master_cfg)
     for num, overrides in enumerate(jobs):
-        before = len(composer.templates), composer.checked
         ours = composer.compose(overrides)
         theirs = loader.load_sweep_config(master_cfg, list(overrides))
         assert_same(ours, theirs)
@@ -70,9 +81,8 @@ def check_jobs(loader, master_cfg, jobs):
         HydraConfig.instance().set_config(theirs)
         for key in ("hydra.sweep.dir", "hydra.sweep.subdir", "hydra.job.override_dirname"):
             assert OmegaConf.select(ours, key) == OmegaConf.select(theirs, key), key
-        copies += len(composer.templates) == before[0] and before[1]
     assert composer.reuse
-    return composer, copies
+    return composer, len(jobs) - context.compositions
 
 
 def test_the_benchmark_grid_copies_within_a_planner_and_family(loader):
