@@ -358,12 +358,21 @@ class PlusConfig:
     escalation: list[str] = field(default_factory=lambda: ["widen", "iapf"])
     # Evasion: when MV finds no safe velocity within one step's reach (its
     # max-time-to-collision or stop fallback: RV is a lens of radius
-    # max_accel * dt = 0.05 m/s), decide over the whole speed disc instead.
-    # The one-step fallback picks the best of nearly equal velocities and
-    # crawls while discs close in; the disc's answer is where to accelerate.
+    # max_accel * dt = 0.05 m/s), head for a velocity of the whole speed disc
+    # instead, chosen by the path the acceleration limit drives on the way to
+    # it: the latest first contact, then the most progress towards the goal;
+    # kept while that path stays clear, until MV's own answer has a clear
+    # path too. The one-step fallback picks the best of nearly equal
+    # velocities and crawls while discs close in; a velocity safe to hold
+    # can still be unsafe to accelerate to.
     evade: bool = True
     # [s] ... once that best velocity would collide within this time
     evade_horizon: float = 3.0
+    # [s] how far ahead the path test looks: twice the trigger. With 3 s the
+    # robot took paths clear just long enough for a crossing's discs to
+    # close in around it (collisions among the design seeds of
+    # circle_crossing); 6 s and 10 s did equally well there.
+    evade_lookahead: float = 6.0
     # Switch-back without chatter: every MVVO -> IAPF switch followed within
     # ``chatter_window`` [s] by a switch back to MVVO doubles the next
     # minimum dwell (HybridConfig.min_dwell), up to ``max_dwell`` [s]; a
@@ -906,7 +915,7 @@ def check_plus(plus: PlusConfig) -> None:
             raise ConfigError(f"planner.plus.escalation steps must be among {', '.join(ESCALATION_STEPS)}, "
                               f"got {step!r}")
     for name in ("speed_horizon", "progress_window", "progress_distance", "chatter_window", "max_dwell",
-                 "evade_horizon"):
+                 "evade_horizon", "evade_lookahead"):
         _check_positive(getattr(plus, name), f"planner.plus.{name}")
 
 

@@ -87,3 +87,33 @@ def reachable_velocity_samples(v_current, max_speed, max_accel, dt, n_headings=3
     pts = np.where((speed > max_speed)[:, None], pts * (max_speed / np.maximum(speed, 1e-300))[:, None], pts)
     keep = np.hypot(*(pts - np.asarray(v_current, float)).T) <= reach * (1.0 + 1e-12)
     return pts[keep]
+
+
+def ramp_contact(v_current, target, max_speed, max_accel, dt, discs: Discs, horizon, substeps=200) -> float:
+    """[s] the first sampled time at which the robot, commanded to ``target``
+    from ``v_current`` step after step, is inside an inflated disc (inf: not
+    within ``horizon``): each step the change of velocity is at most
+    max_accel dt and the speed at most max_speed (shortened in that order),
+    the velocity is held over the step, and every disc keeps its velocity.
+    Sampled ``substeps`` times a step, so early by at most dt / substeps."""
+    big_r = discs.radii + discs.radius + discs.margin
+    v, p = np.asarray(v_current, float), discs.position.copy()
+    target = np.asarray(target, float)
+    for k in range(int(math.ceil(horizon / dt - 1e-9))):
+        dv = target - v
+        if math.hypot(*dv) > max_accel * dt:
+            dv = dv * (max_accel * dt / math.hypot(*dv))
+        v = v + dv
+        if math.hypot(*v) > max_speed:
+            v = v * (max_speed / math.hypot(*v))
+        for j in range(substeps):
+            s = dt * j / substeps
+            t = k * dt + s
+            if t >= horizon:
+                return math.inf
+            robot = p + v * s
+            centers = discs.centers + discs.velocities * t
+            if np.any(np.hypot(*(centers - robot).T) < big_r):
+                return t
+        p = p + v * dt
+    return math.inf

@@ -184,15 +184,18 @@ SERIES_RULES = "series/rules"  # a planner's own rules: series/rules/<name> (Dia
 RULE_PANELS = (
     ("rules [m/s]: speed rule's speed, orange; goal ray's fastest safe speed, green", ("speed", "goal_ray_speed")),
     ("rules [s]: time to collision at full speed along the force, orange; MVVO's minimum dwell, blue; "
-     "MV fallback's time to collision, red", ("speed_ttc", "dwell", "fallback_ttc")),
+     "MV fallback's time to collision, red; evasion path's first contact, purple",
+     ("speed_ttc", "dwell", "fallback_ttc", "evade_contact")),
     ("rules [m]: travel after which the goal-aware cones are cut", ("goal_travel",)),
     ("rules [-]: MVVO escalation level, orange; moving cones left out, blue; evasion 1, red",
      ("escalation", "cones_left_out", "evade")),
 )
 ORANGE, GREEN_LINE, BLUE_LINE, RED_LINE = (255, 150, 40), (60, 200, 60), (60, 140, 255), (230, 60, 60)
-# the colours the titles name: two lines orange and green, three orange, blue and red
+PURPLE_LINE = (190, 110, 255)
+# the colours the titles name: two lines orange and green, three or four orange, blue, red and purple
 RULE_COLORS = {name: colour for _, names in RULE_PANELS
-               for name, colour in zip(names, (ORANGE, GREEN_LINE) if len(names) == 2 else (ORANGE, BLUE_LINE, RED_LINE))}
+               for name, colour in zip(names, (ORANGE, GREEN_LINE) if len(names) == 2 else
+                                       (ORANGE, BLUE_LINE, RED_LINE, PURPLE_LINE))}
 SERIES_SA_TEMPERATURE = "series/sa/temperature"
 SERIES_SA_COST = "series/sa/cost"
 SERIES_SA_ACCEPTED = "series/sa/accepted"

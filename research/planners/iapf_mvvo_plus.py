@@ -25,9 +25,10 @@ by the same escape test. The rules, each off in the paper's hybrid:
 5. A switch-back without chatter (``PlusConfig.backoff``): the minimum dwell
    in MVVO doubles after each escape that MVVO had to take back soon.
 6. Evasion (``PlusConfig.evade``): when no velocity within one step's reach
-   is safe (MV's max-time-to-collision or stop fallback), MV decides over the
-   whole speed disc instead, and the acceleration limit takes the robot
-   towards that velocity over the next steps.
+   is safe (MV's max-time-to-collision or stop fallback), the robot heads
+   for a velocity of the whole speed disc instead, chosen by the path the
+   acceleration limit drives on the way to it (``ramp_contact``): the
+   latest first contact, then the most progress towards the goal.
 
 Every rule's inputs are returned in the diagnostics' ``rules`` (logged as
 series/rules/<name>) and every escalation is an event.
@@ -48,6 +49,7 @@ from research.planners.apf import field_step
 from research.planners.base import Diagnostics, Forces, Observation
 from research.planners.iapf_mvvo import COLLISION_RISK, ESCAPED, goal_velocity
 from research.planners.vo import choose_velocity, collides_before_goal, goal_entry_time, within_reach
+from research.world.dynamics import integrate, limit_velocity
 
 NO_PROGRESS = "no_progress"
 
@@ -63,6 +65,7 @@ class PlusState:
     escaped_at: float  # [s] the last MVVO -> IAPF switch (-inf: none)
     progress: tuple[tuple[float, float], ...] = ()  # MVVO: (time [s], distance to goal [m]), oldest first
     level: int = 0  # escalation steps taken in this MVVO stay
+    evading: np.ndarray | None = None  # (2,) [m/s] rule 6's target while the robot heads for it
 
 
 def speed_by_ttc(obs: Observation, force: np.ndarray, cfg: VOConfig, horizon: float
@@ -82,6 +85,47 @@ def speed_by_ttc(obs: Observation, force: np.ndarray, cfg: VOConfig, horizon: fl
     if cfg.goal_truncation and ttc >= goal_entry_time(full, obs):
         ttc = math.inf
     return full * min(1.0, ttc / horizon), ttc
+
+
+def ramp_contact(obs: Observation, targets: np.ndarray, horizon: float, margin: float) -> np.ndarray:
+    """Rule 6's test: for each target velocity (C, 2) [m/s], the first
+    contact [s] of the path the loop drives while the robot is commanded to
+    it, inf when none comes within ``horizon`` [s].
+
+    The path is the loop's own (research.world.dynamics): from obs.velocity,
+    each step's velocity is the target limited to RV around the last one
+    (``limit_velocity``), and the position integrates it over the step. Every
+    obstacle keeps its velocity. Within each step the relative motion is a
+    straight line, whose entry into the disc of radius r_i + r + ``margin``
+    [m] is VO's collision time (``vo.entry_times``): the first step whose
+    entry comes within the step gives the contact."""
+    targets = np.asarray(targets, dtype=float).reshape(-1, 2)
+    first = np.full(targets.shape[0], math.inf)
+    n = obs.obstacle_centers.shape[0]
+    steps = math.ceil(horizon / obs.dt - 1e-9)
+    if n == 0 or steps <= 0:
+        return first
+    combined = obs.obstacle_radii + obs.radius + margin
+    position = np.broadcast_to(obs.position, targets.shape)
+    velocity = np.broadcast_to(obs.velocity, targets.shape)
+    starts, moves = [], []
+    for k in range(steps):
+        velocity = limit_velocity(targets, velocity, obs.max_speed, obs.max_accel, obs.dt)
+        centers = obs.obstacle_centers + obs.obstacle_velocities * (k * obs.dt)
+        starts.append(position[:, None, :] - centers[None, :, :])  # (C, N, 2) at t_k
+        moves.append(velocity[:, None, :] - obs.obstacle_velocities[None, :, :])
+        position = integrate(position, velocity, obs.dt)
+    x0, w = np.stack(starts), np.stack(moves)  # (steps, C, N, 2)
+    a = w[..., 0] ** 2 + w[..., 1] ** 2
+    b = x0[..., 0] * w[..., 0] + x0[..., 1] * w[..., 1]
+    cross = x0[..., 0] * w[..., 1] - x0[..., 1] * w[..., 0]
+    radius = np.broadcast_to(combined, a.shape)
+    gap = x0[..., 0] ** 2 + x0[..., 1] ** 2 - radius * radius
+    entry = vo.entry_times(a.reshape(1, -1), b.reshape(1, -1), cross.reshape(1, -1), gap.reshape(-1),
+                           radius.reshape(-1)).reshape(a.shape)
+    start = obs.dt * np.arange(steps)[:, None, None]
+    contact = np.where(entry < obs.dt, start + entry, math.inf).min(axis=(0, 2))
+    return np.where(contact < horizon, contact, first)
 
 
 @dataclass(frozen=True)
@@ -146,20 +190,57 @@ class IAPFMVVOPlus:
             widen = sum(1 for s in self.plus.escalation[:state.level] if s == "widen")
             half = min(math.pi, self.vo_cfg.half_angle * 2.0 ** widen)
             command, picture = choose_velocity(obs, self.vo_cfg, "mv", half)
+        if self.plus.evade and state.evading is not None:
+            # rule 6 under way: keep heading for the target while its path
+            # stays clear, until MV finds a velocity whose own path is clear
+            # too (MV alone decides as if discs out of reach within
+            # VOConfig.moving_horizon kept away, and two robots that both
+            # decide afresh each step swap between their answers)
+            lookahead, margin = self.plus.evade_lookahead, self.vo_cfg.margin
+            target = state.evading
+            settled = picture.fallback not in ("max_ttc", "stop") and math.isinf(ramp_contact(obs, command[None, :], lookahead,
+                                                                              margin)[0])
+            if not settled and math.isinf(ramp_contact(obs, target[None, :], lookahead, margin)[0]):
+                rules.update(evade=1.0, evade_contact=math.inf)
+                return target, state, Diagnostics("mvvo", target, vo=replace(picture, chosen=target), event=event,
+                                                  rules=rules)
+            state = replace(state, evading=None)
         if self.plus.evade and picture.fallback in ("max_ttc", "stop"):
             # rule 6: no safe velocity within one step's reach. While the best
             # of them still keeps evade_horizon from a collision, keep it;
-            # after that decide over the whole speed disc, as if every
-            # velocity were reachable, and let the acceleration limit take the
-            # robot towards that answer
+            # after that head for a velocity of the whole speed disc
             ttc = vo.time_to_collision(command, obs.position, obs.radius, obs.obstacle_centers,
                                        obs.obstacle_radii, obs.obstacle_velocities, self.vo_cfg.margin)
             rules["fallback_ttc"] = ttc
             if ttc < self.plus.evade_horizon:
-                disc = replace(obs, velocity=np.zeros(2), max_accel=obs.max_speed / obs.dt)
-                command, picture = choose_velocity(disc, self.vo_cfg, "mv", math.pi)
+                command, picture, contact = self._evade(obs, command)
                 rules["evade"] = 1.0
+                rules["evade_contact"] = contact
+                if math.isinf(contact):
+                    state = replace(state, evading=command)
         return command, state, Diagnostics("mvvo", command, vo=picture, event=event, rules=rules)
+
+    def _evade(self, obs: Observation, fallback: np.ndarray):
+        """Rule 6: the target velocity of the speed disc whose path, as the
+        acceleration limit drives it (``ramp_contact``), makes its first
+        contact latest (inf beyond evade_horizon), then makes the most
+        progress towards the goal. The candidates: MV's answer over the whole
+        disc (as if every velocity were reachable), the one-step fallback,
+        and the disc's polar grid of VOConfig's sample counts. Returns the
+        command, the picture of MV over the disc and the chosen path's
+        contact time [s]."""
+        cfg = self.vo_cfg
+        disc = replace(obs, velocity=np.zeros(2), max_accel=obs.max_speed / obs.dt)
+        answer, picture = choose_velocity(disc, cfg, "mv", math.pi)
+        grid = vo.reachable_velocity_samples(np.zeros(2), obs.max_speed, disc.max_accel, obs.dt,
+                                             n_headings=cfg.n_headings, n_speeds=cfg.n_speeds)
+        targets = np.vstack([answer, fallback, grid])
+        contact = ramp_contact(obs, targets, self.plus.evade_lookahead, cfg.margin)
+        to_goal = obs.goal - obs.position
+        progress = targets @ (to_goal / max(float(np.hypot(*to_goal)), 1e-12))
+        best = int(np.lexsort((-progress, -contact))[0])  # latest contact, then most progress; ties: the first
+        command = targets[best]
+        return command, replace(picture, chosen=command), float(contact[best])
 
     def _progress(self, obs: Observation, state: PlusState) -> tuple[PlusState, bool]:
         """Rule 4: record the distance to the goal; True when over the last

@@ -15,7 +15,9 @@ import numpy as np
 def limit_velocity(
     command: np.ndarray, v_prev: np.ndarray, max_speed: float, max_accel: float, dt: float
 ) -> np.ndarray:
-    """Project a commanded velocity into RV: (2,) -> (2,) [m/s].
+    """Project commanded velocities into RV: (..., 2) -> (..., 2) [m/s], each
+    command against its v_prev (broadcast), as the loop does for one robot
+    and IAPF-MVVO+'s evasion for many candidate commands at once.
 
     First the change is clipped to max_accel*dt around v_prev, then the result
     is scaled radially onto the max_speed disc. The radial scaling is the
@@ -28,14 +30,13 @@ def limit_velocity(
         raise ValueError(f"planner returned a non-finite velocity command {command.tolist()}")
     dv = command - v_prev
     dv_max = max_accel * dt
-    dv_len = float(np.hypot(dv[0], dv[1]))
-    if dv_len > dv_max:
-        dv = dv * (dv_max / dv_len)
+    dv_len = np.hypot(dv[..., 0], dv[..., 1])
+    over = dv_len > dv_max
+    dv = np.where(over[..., None], dv * (dv_max / np.where(over, dv_len, 1.0))[..., None], dv)
     v = v_prev + dv
-    speed = float(np.hypot(v[0], v[1]))
-    if speed > max_speed:
-        v = v * (max_speed / speed)
-    return v
+    speed = np.hypot(v[..., 0], v[..., 1])
+    fast = speed > max_speed
+    return np.where(fast[..., None], v * (max_speed / np.where(fast, speed, 1.0))[..., None], v)
 
 
 def integrate(position: np.ndarray, velocity: np.ndarray, dt: float) -> np.ndarray:

@@ -16,7 +16,7 @@ from research.episode.simulate import simulate
 from research.planners import build_planner
 from research.planners.base import Observation
 from research.planners.iapf_mvvo import IAPFMVVO
-from research.planners.iapf_mvvo_plus import NO_PROGRESS, IAPFMVVOPlus, PlusState, speed_by_ttc
+from research.planners.iapf_mvvo_plus import NO_PROGRESS, IAPFMVVOPlus, PlusState, ramp_contact, speed_by_ttc
 from research.planners.vo import VOPlanner, choose_velocity, collides_before_goal, goal_entry_time, within_reach
 from research.world.scenario import build_scenario
 from tests import oracles
@@ -173,7 +173,44 @@ def test_an_escape_undone_soon_doubles_the_next_dwell_and_a_long_stay_in_iapf_re
 # -- rule 6: evasion -------------------------------------------------------
 
 
-def test_evasion_decides_over_the_whole_speed_disc_when_nothing_reachable_is_safe():
+def test_the_ramp_contact_of_a_reversal_towards_a_disc_ahead_by_hand():
+    # at 0.5 m/s towards a disc whose inflated surface is 0.1 m ahead, commanded
+    # backwards: 0.05 m/s less a step (dt 0.05), so the robot covers
+    # 0.0225, 0.0425, 0.06, 0.075, 0.0875, 0.0975 m by t = 0.3 s, then at
+    # 0.15 m/s the last 0.0025 m in 1/60 s; it stops after 0.1125 m at most
+    back = np.array([[-0.5, 0.0]])
+    near = observation(velocity=(0.5, 0.0), centers=[(0.82, 0.0)], radii=[0.5])
+    assert ramp_contact(near, back, 3.0, MARGIN)[0] == pytest.approx(0.3 + 1.0 / 60.0, abs=1e-12)
+    far = observation(velocity=(0.5, 0.0), centers=[(0.84, 0.0)], radii=[0.5])
+    assert ramp_contact(far, back, 3.0, MARGIN)[0] == math.inf
+    # holding the velocity instead: the disc's surface at 0.1 m / 0.5 m/s, within the horizon only
+    hold = np.array([[0.5, 0.0]])
+    assert ramp_contact(near, hold, 3.0, MARGIN)[0] == pytest.approx(0.2, abs=1e-12)
+    assert ramp_contact(near, hold, 0.19, MARGIN)[0] == math.inf
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_ramp_contact_is_the_first_contact_of_the_loops_path_sampled_finely(seed):
+    rng = np.random.default_rng(seed)
+    n = 10
+    centers = rng.uniform(-2.0, 2.0, (n, 2))
+    radii = rng.uniform(0.1, 0.5, n)
+    clear = np.hypot(*centers.T) > radii + RADIUS + MARGIN + 0.05  # the robot starts clear of every disc
+    centers, radii = centers[clear], radii[clear]
+    obs = observation(velocity=tuple(rng.uniform(-0.3, 0.3, 2)), centers=centers, radii=radii,
+                      velocities=rng.uniform(-0.4, 0.4, (len(radii), 2)))
+    targets = rng.uniform(-0.5, 0.5, (40, 2))
+    got = ramp_contact(obs, targets, 3.0, MARGIN)
+    discs = oracles.velocity_obstacles(obs.position, RADIUS, obs.obstacle_centers, obs.obstacle_radii,
+                                       obs.obstacle_velocities, margin=MARGIN)
+    want = np.array([oracles.ramp_contact(obs.velocity, t, 0.5, obs.max_accel, obs.dt, discs, 3.0) for t in targets])
+    assert np.isfinite(want).any() and np.isinf(want).any()  # both kinds of path are checked
+    np.testing.assert_array_equal(np.isfinite(got), np.isfinite(want))
+    finite = np.isfinite(want)
+    assert np.all(got[finite] <= want[finite] + 1e-12) and np.all(want[finite] - got[finite] <= obs.dt / 200 + 1e-12)
+
+
+def test_evasion_heads_for_a_velocity_whose_path_to_it_stays_clear_when_nothing_reachable_is_safe():
     # at full speed 0.3 m from a disc's surface (ttc 0.6 s): every velocity
     # within one step (0.05 m/s) of the current one still hits it
     obs = observation(velocity=(0.5, 0.0), goal=(5.0, 0.0), centers=[(1.02, 0.0)], radii=[0.5])
@@ -182,10 +219,38 @@ def test_evasion_decides_over_the_whole_speed_disc_when_nothing_reachable_is_saf
     command, _, evaded = plus().step(obs, state)
     assert plain.vo.fallback == "max_ttc" and "evade" not in plain.rules
     assert evaded.rules["evade"] == 1.0 and evaded.rules["fallback_ttc"] < 3.0
+    assert math.hypot(*command) <= 0.5 + 1e-12 and np.array_equal(evaded.vo.chosen, command)
+    # the path the loop drives towards the command makes no contact within
+    # the evasion horizon, by the fine-sampled oracle; holding on does
     discs = oracles.velocity_obstacles(obs.position, RADIUS, obs.obstacle_centers, obs.obstacle_radii,
                                        obs.obstacle_velocities, margin=MARGIN)
-    assert not oracles.in_union(command[None, :], discs)[0]  # a safe velocity, if not yet a reachable one
-    assert math.hypot(*command) <= 0.5 + 1e-12
+    assert evaded.rules["evade_contact"] == math.inf
+    assert oracles.ramp_contact(obs.velocity, command, 0.5, obs.max_accel, obs.dt, discs, 3.0) == math.inf
+    assert oracles.ramp_contact(obs.velocity, obs.velocity, 0.5, obs.max_accel, obs.dt, discs, 3.0) < 1.0
+    # and of the clear paths it makes the most progress: no target of a
+    # dense grid of the speed disc with a clear path heads faster at the goal
+    grid = oracles.reachable_velocity_samples(np.zeros(2), 0.5, 10.0, 0.05, n_headings=90, n_speeds=12)
+    clear = [t for t in grid if oracles.ramp_contact(obs.velocity, t, 0.5, obs.max_accel, obs.dt, discs, 3.0,
+                                                     substeps=20) == math.inf]
+    assert clear and command[0] >= max(t[0] for t in clear) - 0.05
+
+
+def test_evasion_keeps_its_target_while_the_path_is_clear_and_lets_mv_decide_once_mv_has_a_clear_path():
+    obs = observation(velocity=(0.5, 0.0), goal=(5.0, 0.0), centers=[(1.02, 0.0)], radii=[0.5])
+    state = PlusState("mvvo", plus().reset(obs, None).stuck, None, math.inf, 0.0, 1.0, -math.inf, ((0.0, 5.0),))
+    target, state, _ = plus().step(obs, state)
+    assert np.array_equal(state.evading, target)
+    # one step on, the loop has moved the robot towards the target: it keeps
+    # heading there, though MV may now find something within reach
+    v = obs.velocity + (target - obs.velocity) * min(1.0, 0.05 / math.hypot(*(target - obs.velocity)))
+    moved = replace(obs, time=0.05, position=obs.position + v * obs.dt, velocity=v)
+    command, kept, diag = plus().step(moved, state)
+    assert np.array_equal(command, target) and np.array_equal(kept.evading, target) and diag.rules["evade"] == 1.0
+    # the disc gone, MV's answer (straight at the goal) has a clear path: MV decides
+    clear = replace(moved, obstacle_centers=np.zeros((0, 2)), obstacle_radii=np.zeros(0),
+                    obstacle_velocities=np.zeros((0, 2)), obstacle_groups=np.zeros(0, dtype=int))
+    command, released, diag = plus().step(clear, state)
+    assert released.evading is None and "evade" not in diag.rules and command[0] > 0.0
 
 
 # -- all rules off: the paper's hybrid --------------------------------------

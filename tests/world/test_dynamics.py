@@ -23,6 +23,18 @@ def test_limit_velocity_respects_both_bounds(cx, cy, vx, vy, vmax, amax):
     assert np.hypot(*(v - v_prev)) <= amax * dt + 1e-12
 
 
+def test_limit_velocity_of_many_commands_is_each_command_limited_alone():
+    rng = np.random.default_rng(0)
+    commands, v_prev = rng.uniform(-1, 1, (50, 2)), rng.uniform(-0.3, 0.3, (50, 2))
+    rows = limit_velocity(commands, v_prev, 0.5, 1.0, 0.1)
+    assert rows.shape == (50, 2)
+    for command, prev, row in zip(commands, v_prev, rows):
+        assert np.array_equal(limit_velocity(command, prev, 0.5, 1.0, 0.1), row)
+    # clipped by hand: a change of (1, 0) against 0.1 m/s a step, then the 0.5 m/s disc
+    np.testing.assert_allclose(limit_velocity(np.array([[1.0, 0.4], [0.9, 0.49]]), np.array([[0.0, 0.4], [0.0, 0.49]]),
+                                              0.5, 1.0, 0.1), [[0.1, 0.4], [0.1 * 0.5 / np.hypot(0.1, 0.49), 0.49 * 0.5 / np.hypot(0.1, 0.49)]])
+
+
 def test_limit_velocity_passes_a_reachable_command_unchanged():
     v = limit_velocity(np.array([0.3, 0.1]), np.array([0.3, 0.05]), 0.5, 1.0, 0.1)
     np.testing.assert_allclose(v, [0.3, 0.1])
