@@ -52,6 +52,7 @@ from research.planners.vo import choose_velocity, collides_before_goal, goal_ent
 from research.world.dynamics import integrate, limit_velocity
 
 NO_PROGRESS = "no_progress"
+NOTHING_SAFE = ("max_ttc", "stop")  # MV's fallbacks when no velocity within one step's reach is safe (rule 6)
 
 
 @dataclass(frozen=True)
@@ -98,34 +99,36 @@ def ramp_contact(obs: Observation, targets: np.ndarray, horizon: float, margin: 
     obstacle keeps its velocity. Within each step the relative motion is a
     straight line, whose entry into the disc of radius r_i + r + ``margin``
     [m] is VO's collision time (``vo.entry_times``): the first step whose
-    entry comes within the step gives the contact."""
+    entry comes within the step gives the contact. Only the discs that some
+    path within max_speed can touch within ``horizon`` (``vo.reach_times``:
+    every such path stays within max_speed * t of the start) are tested, one
+    step at a time, so a crowded scene costs the discs nearby, not all."""
     targets = np.asarray(targets, dtype=float).reshape(-1, 2)
     first = np.full(targets.shape[0], math.inf)
-    n = obs.obstacle_centers.shape[0]
     steps = math.ceil(horizon / obs.dt - 1e-9)
-    if n == 0 or steps <= 0:
+    if obs.obstacle_centers.shape[0] == 0 or steps <= 0:
         return first
-    combined = obs.obstacle_radii + obs.radius + margin
+    near = vo.reach_times(obs.position, obs.max_speed, obs.radius, obs.obstacle_centers, obs.obstacle_radii,
+                          obs.obstacle_velocities, margin) < horizon
+    if not near.any():
+        return first
+    centers, velocities = obs.obstacle_centers[near], obs.obstacle_velocities[near]
+    radius = np.broadcast_to(obs.obstacle_radii[near] + obs.radius + margin, (targets.shape[0], len(centers)))
     position = np.broadcast_to(obs.position, targets.shape)
     velocity = np.broadcast_to(obs.velocity, targets.shape)
-    starts, moves = [], []
     for k in range(steps):
         velocity = limit_velocity(targets, velocity, obs.max_speed, obs.max_accel, obs.dt)
-        centers = obs.obstacle_centers + obs.obstacle_velocities * (k * obs.dt)
-        starts.append(position[:, None, :] - centers[None, :, :])  # (C, N, 2) at t_k
-        moves.append(velocity[:, None, :] - obs.obstacle_velocities[None, :, :])
+        x0 = position[:, None, :] - (centers + velocities * (k * obs.dt))[None, :, :]  # (C, N, 2) at t_k
+        w = velocity[:, None, :] - velocities[None, :, :]
+        a = w[..., 0] ** 2 + w[..., 1] ** 2
+        b = x0[..., 0] * w[..., 0] + x0[..., 1] * w[..., 1]
+        cross = x0[..., 0] * w[..., 1] - x0[..., 1] * w[..., 0]
+        gap = x0[..., 0] ** 2 + x0[..., 1] ** 2 - radius * radius
+        entry = vo.entry_times(a.reshape(1, -1), b.reshape(1, -1), cross.reshape(1, -1), gap.reshape(-1),
+                               radius.reshape(-1)).reshape(a.shape).min(axis=1)
+        first = np.where((entry < obs.dt) & np.isinf(first), k * obs.dt + entry, first)
         position = integrate(position, velocity, obs.dt)
-    x0, w = np.stack(starts), np.stack(moves)  # (steps, C, N, 2)
-    a = w[..., 0] ** 2 + w[..., 1] ** 2
-    b = x0[..., 0] * w[..., 0] + x0[..., 1] * w[..., 1]
-    cross = x0[..., 0] * w[..., 1] - x0[..., 1] * w[..., 0]
-    radius = np.broadcast_to(combined, a.shape)
-    gap = x0[..., 0] ** 2 + x0[..., 1] ** 2 - radius * radius
-    entry = vo.entry_times(a.reshape(1, -1), b.reshape(1, -1), cross.reshape(1, -1), gap.reshape(-1),
-                           radius.reshape(-1)).reshape(a.shape)
-    start = obs.dt * np.arange(steps)[:, None, None]
-    contact = np.where(entry < obs.dt, start + entry, math.inf).min(axis=(0, 2))
-    return np.where(contact < horizon, contact, first)
+    return np.where(first < horizon, first, math.inf)
 
 
 @dataclass(frozen=True)
@@ -198,14 +201,14 @@ class IAPFMVVOPlus:
             # decide afresh each step swap between their answers)
             lookahead, margin = self.plus.evade_lookahead, self.vo_cfg.margin
             target = state.evading
-            settled = picture.fallback not in ("max_ttc", "stop") and math.isinf(ramp_contact(obs, command[None, :], lookahead,
-                                                                              margin)[0])
+            settled = picture.fallback not in NOTHING_SAFE and \
+                math.isinf(ramp_contact(obs, command[None, :], lookahead, margin)[0])
             if not settled and math.isinf(ramp_contact(obs, target[None, :], lookahead, margin)[0]):
                 rules.update(evade=1.0, evade_contact=math.inf)
                 return target, state, Diagnostics("mvvo", target, vo=replace(picture, chosen=target), event=event,
                                                   rules=rules)
             state = replace(state, evading=None)
-        if self.plus.evade and picture.fallback in ("max_ttc", "stop"):
+        if self.plus.evade and picture.fallback in NOTHING_SAFE:
             # rule 6: no safe velocity within one step's reach. While the best
             # of them still keeps evade_horizon from a collision, keep it;
             # after that head for a velocity of the whole speed disc
@@ -223,7 +226,7 @@ class IAPFMVVOPlus:
     def _evade(self, obs: Observation, fallback: np.ndarray):
         """Rule 6: the target velocity of the speed disc whose path, as the
         acceleration limit drives it (``ramp_contact``), makes its first
-        contact latest (inf beyond evade_horizon), then makes the most
+        contact latest (inf beyond evade_lookahead), then makes the most
         progress towards the goal. The candidates: MV's answer over the whole
         disc (as if every velocity were reachable), the one-step fallback,
         and the disc's polar grid of VOConfig's sample counts. Returns the
