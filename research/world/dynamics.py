@@ -24,19 +24,19 @@ def limit_velocity(
     projection onto a convex set that holds v_prev (|v_prev| <= max_speed),
     and projections do not lengthen distances, so the acceleration bound
     still holds after it: both limits are met exactly, without iteration.
+    max_speed and max_accel * dt must be positive (the scenario checks both).
     """
     command = np.asarray(command, dtype=float)
     if not np.all(np.isfinite(command)):
         raise ValueError(f"planner returned a non-finite velocity command {command.tolist()}")
     dv = command - v_prev
     dv_max = max_accel * dt
+    # no branch per row: the factor is dv_max / |dv| where the change is out of
+    # reach and exactly 1 (x / x) where it is not; the same for the speed
     dv_len = np.hypot(dv[..., 0], dv[..., 1])
-    over = dv_len > dv_max
-    dv = np.where(over[..., None], dv * (dv_max / np.where(over, dv_len, 1.0))[..., None], dv)
-    v = v_prev + dv
+    v = v_prev + dv * np.minimum(1.0, dv_max / np.maximum(dv_len, dv_max))[..., None]
     speed = np.hypot(v[..., 0], v[..., 1])
-    fast = speed > max_speed
-    return np.where(fast[..., None], v * (max_speed / np.where(fast, speed, 1.0))[..., None], v)
+    return v * np.minimum(1.0, max_speed / np.maximum(speed, max_speed))[..., None]
 
 
 def integrate(position: np.ndarray, velocity: np.ndarray, dt: float) -> np.ndarray:
