@@ -282,6 +282,13 @@ class VOConfig:
     # (the paper's). Leaving a static obstacle's cone untruncated keeps MV
     # from crawling towards walls, which a short global horizon makes it do.
     moving_horizon: float = float("inf")
+    # [m] added to the radius of every moving obstacle a VO decision keeps,
+    # on top of ``margin`` (IAPF-MVVO+'s rule 7): a disc that turns towards
+    # the robot at speed u closes u^2 / (2 max_accel) while the robot
+    # accelerates to its speed, 0.08 m for a 0.4 m/s agent and 1 m/s^2, and
+    # MV's answer otherwise grazes the cones it turns past. 0: the paper's
+    # cones.
+    moving_margin: float = 0.0
 
 
 @dataclass
@@ -897,6 +904,8 @@ def validate_run_config(cfg: RunConfig) -> None:
     if vo is not None:
         _check_positive(vo.horizon, "planner.vo.horizon")
         _check_positive(vo.moving_horizon, "planner.vo.moving_horizon")
+        if not vo.moving_margin >= 0:
+            raise ConfigError(f"planner.vo.moving_margin must be >= 0, got {vo.moving_margin}")
     plus = getattr(cfg.planner, "plus", None)
     if plus is not None:
         check_plus(plus)

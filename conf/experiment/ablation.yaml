@@ -23,5 +23,5 @@ hydra:
   sweeper:
     params:
       family: random_clutter,crossing,crowd,traps,corridor,passing_disc,symmetric_trap,circle_crossing,antipodal
-      variant: paper,plus,no_goal_truncation,no_moving_horizon,no_speed_rule,no_progress,no_backoff,no_evade,safety_1s,paper_gains,vo_mv,orca,dwa
+      variant: paper,plus,no_goal_truncation,no_moving_horizon,no_moving_margin,no_speed_rule,no_progress,no_backoff,no_evade,safety_1s,paper_gains,vo_mv,orca,dwa
       seed: range(100,200)

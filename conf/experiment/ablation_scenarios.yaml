@@ -18,5 +18,5 @@ hydra:
   sweeper:
     params:
       scenario: two_static,static_and_moving,local_minimum,u_trap,oscillation,narrow_corridor,goal_near_obstacle,gravity_imbalance
-      variant: paper,plus,no_goal_truncation,no_moving_horizon,no_speed_rule,no_progress,no_backoff,no_evade,safety_1s,paper_gains,vo_mv,orca,dwa
+      variant: paper,plus,no_goal_truncation,no_moving_horizon,no_moving_margin,no_speed_rule,no_progress,no_backoff,no_evade,safety_1s,paper_gains,vo_mv,orca,dwa
       seed: "0"

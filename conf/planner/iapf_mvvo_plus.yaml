@@ -11,6 +11,10 @@ vo:
   # [s] rule 2: moving discs out of reach within 2 s are left out (DWA's
   # rollout horizon); static cones stay untruncated
   moving_horizon: 2.0
+  # [m] rule 7: moving discs 0.1 m larger in every decision, which covers the
+  # 0.08 m a 0.4 m/s disc turning towards the robot closes while the robot
+  # accelerates away (VOConfig.moving_margin)
+  moving_margin: 0.1
 hybrid:
   # [s] IAPF -> MVVO when the field's command would collide within 4 s: with
   # the speed rule's 2 s, MVVO takes over wherever the field slows for an

@@ -48,7 +48,7 @@ from research.maths.stuck import StuckDetector, StuckState
 from research.planners.apf import field_step
 from research.planners.base import Diagnostics, Forces, Observation
 from research.planners.iapf_mvvo import COLLISION_RISK, ESCAPED, goal_velocity
-from research.planners.vo import choose_velocity, collides_before_goal, goal_entry_time, within_reach
+from research.planners.vo import choose_velocity, collides_before_goal, goal_entry_time, for_decision
 from research.world.dynamics import integrate, limit_velocity
 
 NO_PROGRESS = "no_progress"
@@ -167,7 +167,7 @@ class IAPFMVVOPlus:
     def _goal_direction_is_safe(self, obs: Observation) -> bool:
         """The escape's test 3: full speed straight at the goal enters no
         cone (of the obstacles within reach; cut at the goal, rule 1)."""
-        return not collides_before_goal(goal_velocity(obs), within_reach(obs, self.vo_cfg)[0], self.vo_cfg)
+        return not collides_before_goal(goal_velocity(obs), for_decision(obs, self.vo_cfg)[0], self.vo_cfg)
 
     def _enter_mvvo(self, obs: Observation, state: PlusState, stuck: StuckState, trapped: bool, event: str):
         distance = float(np.hypot(*(obs.goal - obs.position)))

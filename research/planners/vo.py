@@ -26,23 +26,28 @@ STRATEGIES = ("tg", "mv")
 GOAL_RAY = "goal_ray"  # the fallback field of a velocity freed by goal-aware truncation
 
 
-def within_reach(obs: Observation, cfg: VOConfig) -> tuple[Observation, int]:
-    """``obs`` without the moving obstacles that no velocity within max_speed
-    reaches within ``cfg.moving_horizon`` [s] (VOConfig.moving_horizon: their
-    cone truncated there misses RV), and how many were left out. ``obs``
-    itself when the rule is off or leaves nothing out."""
+def for_decision(obs: Observation, cfg: VOConfig) -> tuple[Observation, int]:
+    """``obs`` as a VO decision sees it, and how many obstacles it left out:
+    without the moving obstacles that no velocity within max_speed reaches
+    within ``cfg.moving_horizon`` [s] (VOConfig.moving_horizon: their cone
+    truncated there misses RV), and with the moving ones it keeps inflated
+    by ``cfg.moving_margin`` [m]. ``obs`` itself when neither rule changes
+    anything."""
     velocities = obs.obstacle_velocities
-    if math.isinf(cfg.moving_horizon) or velocities.shape[0] == 0:
+    if (math.isinf(cfg.moving_horizon) and cfg.moving_margin == 0.0) or velocities.shape[0] == 0:
         return obs, 0
     moving = (velocities[:, 0] != 0.0) | (velocities[:, 1] != 0.0)
     if not moving.any():
         return obs, 0
-    reach = vo.reach_times(obs.position, obs.max_speed, obs.radius, obs.obstacle_centers, obs.obstacle_radii,
-                           velocities, cfg.margin)
-    keep = ~moving | (reach < cfg.moving_horizon)
-    if keep.all():
+    radii = obs.obstacle_radii + np.where(moving, cfg.moving_margin, 0.0) if cfg.moving_margin else obs.obstacle_radii
+    keep = np.ones(moving.shape, dtype=bool)
+    if not math.isinf(cfg.moving_horizon):
+        reach = vo.reach_times(obs.position, obs.max_speed, obs.radius, obs.obstacle_centers, radii, velocities,
+                               cfg.margin)
+        keep = ~moving | (reach < cfg.moving_horizon)
+    if keep.all() and radii is obs.obstacle_radii:
         return obs, 0
-    kept = replace(obs, obstacle_centers=obs.obstacle_centers[keep], obstacle_radii=obs.obstacle_radii[keep],
+    kept = replace(obs, obstacle_centers=obs.obstacle_centers[keep], obstacle_radii=radii[keep],
                    obstacle_velocities=velocities[keep], obstacle_groups=obs.obstacle_groups[keep])
     return kept, int(keep.size - np.count_nonzero(keep))
 
@@ -102,14 +107,14 @@ def choose_velocity(obs: Observation, cfg: VOConfig, strategy: str, half_angle: 
     default.
 
     With cfg.moving_horizon finite, the moving obstacles out of its reach are
-    left out first (``within_reach``). With cfg.goal_truncation, each cone is
+    left out first (``for_decision``). With cfg.goal_truncation, each cone is
     cut where a collision could only come after the robot has reached the
     goal (``research.maths.velocity_obstacles.fastest_to_goal``). The robot
     stops only on the ray to the goal, so only that ray gains velocities: TG
     takes its fastest one; MV takes it when it is at least as fast as the
     wedge's answer (MV's tie rule prefers the goal direction) or when the
     wedge had none. The diagnostics' ``rules`` hold the rule's inputs."""
-    obs, left_out = within_reach(obs, cfg)
+    obs, left_out = for_decision(obs, cfg)
     arrays = (obs.position, obs.goal, obs.velocity, obs.max_speed, obs.max_accel, obs.dt, obs.radius,
               obs.obstacle_centers, obs.obstacle_radii, obs.obstacle_velocities)
     if strategy == "tg":

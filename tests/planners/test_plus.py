@@ -17,7 +17,7 @@ from research.planners import build_planner
 from research.planners.base import Observation
 from research.planners.iapf_mvvo import IAPFMVVO
 from research.planners.iapf_mvvo_plus import NO_PROGRESS, IAPFMVVOPlus, PlusState, ramp_contact, speed_by_ttc
-from research.planners.vo import VOPlanner, choose_velocity, collides_before_goal, goal_entry_time, within_reach
+from research.planners.vo import VOPlanner, choose_velocity, collides_before_goal, goal_entry_time, for_decision
 from research.world.scenario import build_scenario
 from tests import oracles
 from tests.conftest import Frames, compose_run
@@ -107,11 +107,47 @@ def test_the_moving_horizon_leaves_out_exactly_the_discs_out_of_reach():
     # moving away at 0.25 m/s from 2 m of gap: 8 s to reach; coming at 0.25: 2/0.75 = 2.67 s; static: kept
     obs = observation(centers=[(3.0, 0.0), (3.0, 0.0), (0.0, 3.0)], radii=[0.78] * 3,
                       velocities=[(0.25, 0.0), (-0.25, 0.0), (0.0, 0.0)])
-    kept, left_out = within_reach(obs, VOConfig(moving_horizon=3.0))
+    kept, left_out = for_decision(obs, VOConfig(moving_horizon=3.0))
     assert left_out == 1 and kept.obstacle_velocities.tolist() == [[-0.25, 0.0], [0.0, 0.0]]
-    kept, left_out = within_reach(obs, VOConfig(moving_horizon=2.5))
+    kept, left_out = for_decision(obs, VOConfig(moving_horizon=2.5))
     assert left_out == 2 and kept.obstacle_velocities.tolist() == [[0.0, 0.0]]
-    assert within_reach(obs, VOConfig()) == (obs, 0)
+    assert for_decision(obs, VOConfig()) == (obs, 0)
+
+
+def test_the_moving_margin_inflates_the_moving_discs_kept_and_counts_for_their_reach():
+    # the same three discs: moving away, 2 m of gap, 8 s to reach; with 0.5 m more radius 1.5 m, 6 s
+    obs = observation(centers=[(3.0, 0.0), (3.0, 0.0), (0.0, 3.0)], radii=[0.78] * 3,
+                      velocities=[(0.25, 0.0), (-0.25, 0.0), (0.0, 0.0)])
+    assert for_decision(obs, VOConfig(moving_horizon=7.0))[1] == 1
+    kept, left_out = for_decision(obs, VOConfig(moving_horizon=7.0, moving_margin=0.5))
+    assert left_out == 0 and kept.obstacle_radii.tolist() == [1.28, 1.28, 0.78]
+    kept, left_out = for_decision(obs, VOConfig(moving_margin=0.5))  # no moving horizon: only the margin
+    assert left_out == 0 and kept.obstacle_radii.tolist() == [1.28, 1.28, 0.78]
+    static = replace(obs, obstacle_velocities=np.zeros((3, 2)))
+    assert for_decision(static, VOConfig(moving_margin=0.5)) == (static, 0)
+
+
+def test_with_a_moving_margin_mv_keeps_it_from_every_moving_disc():
+    # discs ahead of a robot at speed: MV's safe answer, held, passes every moving disc at least margin +
+    # moving_margin from its surface (the oracle's entry time with each moving disc grown by the moving
+    # margin); without the margin, MV's answer grazes the discs it turns past, inside that distance
+    rng = np.random.default_rng(0)
+    extra, grazed, checked = 0.1, 0, 0
+    for _ in range(30):
+        n = 3
+        obs = observation(velocity=(0.45, 0.0), goal=(5.0, 0.0), centers=rng.uniform((1.5, -0.8), (3.0, 0.8), (n, 2)),
+                          radii=rng.uniform(0.1, 0.4, n), velocities=rng.normal(0.0, 0.15, (n, 2)))
+        discs = oracles.velocity_obstacles(obs.position, RADIUS, obs.obstacle_centers, obs.obstacle_radii + extra,
+                                           obs.obstacle_velocities, margin=MARGIN)
+        velocity, diag = choose_velocity(obs, VOConfig(moving_margin=extra), "mv")
+        plain, plain_diag = choose_velocity(obs, VOConfig(), "mv")
+        if diag.fallback == "none":
+            checked += 1
+            assert math.isinf(oracles.entry_time(velocity, discs))
+        if plain_diag.fallback == "none":
+            grazed += not math.isinf(oracles.entry_time(plain, discs))
+    assert checked >= 10 and grazed >= 5
+
 
 
 @pytest.mark.parametrize("seed", range(8))
