@@ -1,7 +1,9 @@
 """``python -m research.ablation SWEEP_DIR [SWEEP_DIR ...] [--out FILE]``: the
 tables of docs/ablation.md from sweeps of ``experiment=ablation`` (or
 ``ablation_scenarios``), one row per variant (conf/variant/). Several sweep
-directories are read as one (the variants run in two sweeps, say).
+directories are read as one (the variants run in two sweeps, say); a
+variant that several of them hold is read from the first only, so a rerun
+listed first replaces the older rows.
 
 Per family (or scenario) and variant: the success rate with its Wilson 95 %
 interval, the episodes with a collision, and the median ``time_ratio`` and
@@ -168,8 +170,17 @@ def main(argv: list[str] | None = None) -> int:
             print(f"error: no runs under {root}", file=sys.stderr)
             return 2
         sweeps.append(sweep)
-    summary = summarise(pd.concat([s.episodes() for s in sweeps], ignore_index=True))
-    order = [v for s in sweeps for v in sweep_order(s.statuses)]
+    tables, taken = [], []
+    for s in sweeps:
+        table, held = s.episodes(), sweep_order(s.statuses)
+        again = [v for v in held if v in taken]
+        if again:
+            print(f"{s.root.name}: {', '.join(again)} read from an earlier directory only", file=sys.stderr)
+            table = table[~table[VARIANT].isin(again)]
+        taken += [v for v in held if v not in taken]
+        tables.append(table)
+    summary = summarise(pd.concat(tables, ignore_index=True))
+    order = taken
     text = to_markdown(summary, list(dict.fromkeys(order)))
     problems = [f"{s.root.name}: {line}" for s in sweeps if s.incomplete for line in status_lines(s)]
     if problems:

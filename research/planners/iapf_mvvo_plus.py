@@ -29,6 +29,9 @@ by the same escape test. The rules, each off in the paper's hybrid:
    for a velocity of the whole speed disc instead, chosen by the path the
    acceleration limit drives on the way to it (``ramp_contact``): the
    latest first contact, then the most progress towards the goal.
+7. A margin for moving discs (``VOConfig.moving_margin``): every moving disc
+   a VO decision keeps is that much larger (research.planners.vo.for_decision),
+   so MV's answer, on a cone's edge, does not graze a disc that may turn.
 
 Every rule's inputs are returned in the diagnostics' ``rules`` (logged as
 series/rules/<name>) and every escalation is an event.

@@ -4,6 +4,7 @@ equal the quartiles of its metrics.json files by hand."""
 
 import json
 import math
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -66,6 +67,17 @@ def test_the_tables_are_the_metrics_by_hand(small_sweep, tmp_path):
             assert f"{t[1]:.2f} ({t[0]:.2f}–{t[2]:.2f})" in row
         assert row.endswith("| 3 |")
     assert "### every family" in text
+
+
+def test_a_variant_two_directories_hold_is_read_from_the_first_only(small_sweep, tmp_path, capsys):
+    again = tmp_path / "again"
+    shutil.copytree(small_sweep, again)
+    one, both = tmp_path / "one.md", tmp_path / "both.md"
+    assert main([str(small_sweep), "--out", str(one)]) == 0
+    capsys.readouterr()
+    assert main([str(small_sweep), str(again), "--out", str(both)]) == 0
+    assert "again: paper, plus read from an earlier directory only" in capsys.readouterr().err
+    assert both.read_text() == one.read_text()  # 3 episodes a row, not 6
 
 
 def test_a_team_scene_counts_the_share_of_robots_that_reached(small_sweep):
