@@ -21,6 +21,8 @@ CASES = [
     (["planner=iapf_mvvo_plus", "planner.plus.escalation=[widen,jump]"], "planner.plus.escalation"),
     (["planner=iapf_mvvo_plus", "planner.plus.progress_window=0"], "planner.plus.progress_window"),
     (["planner=vo_mv", "planner.vo.moving_horizon=-1"], "planner.vo.moving_horizon"),
+    (["planner=iapf_mvvo_plus", "planner.vo.moving_margin=-0.1"], "planner.vo.moving_margin"),
+    (["planner=vo_mv", "planner.vo.moving_margin=inf"], "planner.vo.moving_margin"),
     (["scenario.robot.start=[1.0,0.0]"], "overlaps obstacle"),
     (["scenario.goal.position=[1.0,0.0]"], "inside static obstacle"),
     (["+scenario.walls=[{start:[0,0],end:[0,0],radius:0.1}]"], "zero length"),
