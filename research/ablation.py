@@ -180,8 +180,7 @@ def main(argv: list[str] | None = None) -> int:
         taken += [v for v in held if v not in taken]
         tables.append(table)
     summary = summarise(pd.concat(tables, ignore_index=True))
-    order = taken
-    text = to_markdown(summary, list(dict.fromkeys(order)))
+    text = to_markdown(summary, taken)
     problems = [f"{s.root.name}: {line}" for s in sweeps if s.incomplete for line in status_lines(s)]
     if problems:
         text += "\nNot in the tables:\n\n" + "\n".join(f"- {line}" for line in problems) + "\n"

@@ -34,18 +34,16 @@ def for_decision(obs: Observation, cfg: VOConfig) -> tuple[Observation, int]:
     by ``cfg.moving_margin`` [m]. ``obs`` itself when neither rule changes
     anything."""
     velocities = obs.obstacle_velocities
-    if (math.isinf(cfg.moving_horizon) and cfg.moving_margin == 0.0) or velocities.shape[0] == 0:
-        return obs, 0
     moving = (velocities[:, 0] != 0.0) | (velocities[:, 1] != 0.0)
-    if not moving.any():
+    if not moving.any() or (math.isinf(cfg.moving_horizon) and cfg.moving_margin == 0.0):
         return obs, 0
-    radii = obs.obstacle_radii + np.where(moving, cfg.moving_margin, 0.0) if cfg.moving_margin else obs.obstacle_radii
-    keep = np.ones(moving.shape, dtype=bool)
+    radii = obs.obstacle_radii + cfg.moving_margin * moving
+    keep = np.ones_like(moving)
     if not math.isinf(cfg.moving_horizon):
         reach = vo.reach_times(obs.position, obs.max_speed, obs.radius, obs.obstacle_centers, radii, velocities,
                                cfg.margin)
         keep = ~moving | (reach < cfg.moving_horizon)
-    if keep.all() and radii is obs.obstacle_radii:
+    if keep.all() and cfg.moving_margin == 0.0:
         return obs, 0
     kept = replace(obs, obstacle_centers=obs.obstacle_centers[keep], obstacle_radii=radii[keep],
                    obstacle_velocities=velocities[keep], obstacle_groups=obs.obstacle_groups[keep])
@@ -106,8 +104,8 @@ def choose_velocity(obs: Observation, cfg: VOConfig, strategy: str, half_angle: 
     (drawn when read). ``half_angle`` [rad]: MV's wedge, cfg.half_angle by
     default.
 
-    With cfg.moving_horizon finite, the moving obstacles out of its reach are
-    left out first (``for_decision``). With cfg.goal_truncation, each cone is
+    The moving obstacles out of reach within cfg.moving_horizon are left out
+    first and the others grown by cfg.moving_margin (``for_decision``). With cfg.goal_truncation, each cone is
     cut where a collision could only come after the robot has reached the
     goal (``research.maths.velocity_obstacles.fastest_to_goal``). The robot
     stops only on the ray to the goal, so only that ray gains velocities: TG

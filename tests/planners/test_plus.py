@@ -149,7 +149,6 @@ def test_with_a_moving_margin_mv_keeps_it_from_every_moving_disc():
     assert checked >= 10 and grazed >= 5
 
 
-
 @pytest.mark.parametrize("seed", range(8))
 def test_a_goal_ray_answer_is_safe_until_the_robot_reaches_the_goal(seed):
     rng = np.random.default_rng(seed)
