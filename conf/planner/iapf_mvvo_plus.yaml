@@ -16,8 +16,12 @@ vo:
   # accelerates away (VOConfig.moving_margin)
   moving_margin: 0.1
 hybrid:
-  # [s] IAPF -> MVVO when the field's command would collide within 4 s: with
-  # the speed rule's 2 s, MVVO takes over wherever the field slows for an
-  # obstacle ahead, and discs converging on the robot are met in MVVO early
-  # enough to keep out of their way (1 s let blind crowds corner it)
-  safety_horizon: 4.0
+  # [s] IAPF -> MVVO when the field's command would collide within 8 s, and
+  # back only once it would not: a disc on a collision course anywhere in a
+  # 10 m scene (closing at up to 0.9 m/s) keeps the robot in MVVO, the faster
+  # mode, which also keeps out of the way of a crowd that the field drives
+  # into. Against 4 s (docs/ablation.md): traps' median time ratio 1.14 ->
+  # 1.04 on the design seeds, and among 8 blind agents 5 collisions of 100
+  # -> 0 there (with PlusConfig.evade_horizon 4 s; held out, 4 either way).
+  # 1 s (the paper hybrid's, variant safety_1s) lets blind crowds corner it.
+  safety_horizon: 8.0

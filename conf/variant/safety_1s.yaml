@@ -1,5 +1,5 @@
 # @package _global_
-# IAPF-MVVO+ with the paper hybrid's 1 s collision-risk horizon instead of 4 s.
+# IAPF-MVVO+ with the paper hybrid's 1 s collision-risk horizon instead of 8 s.
 defaults:
   - override /planner: iapf_mvvo_plus
 planner:

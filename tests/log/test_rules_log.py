@@ -41,7 +41,7 @@ class Both:
 
 @pytest.fixture(scope="module")
 def plus_run(tmp_path_factory):
-    _, cfg = compose_run(["scenario=static_and_moving", "planner=iapf_mvvo_plus", "log.chunk_steps=64"])
+    _, cfg = compose_run(["scenario=two_static", "planner=iapf_mvvo_plus", "log.chunk_steps=64"])
     sc = build_scenario(cfg.scenario)
     planner = build_planner(cfg.planner, cfg.gains)
     path = tmp_path_factory.mktemp("plus") / "episode.rrd"

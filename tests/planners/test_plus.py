@@ -18,6 +18,7 @@ from research.planners.base import Observation
 from research.planners.iapf_mvvo import IAPFMVVO
 from research.planners.iapf_mvvo_plus import NO_PROGRESS, IAPFMVVOPlus, PlusState, ramp_contact, speed_by_ttc
 from research.planners.vo import VOPlanner, choose_velocity, collides_before_goal, goal_entry_time, for_decision
+from research.run import run
 from research.world.scenario import build_scenario
 from tests import oracles
 from tests.conftest import Frames, compose_run
@@ -331,3 +332,22 @@ def test_every_rule_has_its_inputs_in_the_diagnostics():
         if d is not None:
             names |= set(d.rules) | (set(d.vo.rules) if d.vo is not None else set())
     assert {"speed", "speed_ttc", "escalation", "dwell", "goal_travel", "cones_left_out"} <= names
+
+
+# the design seeds of circle_crossing with 8 blind agents on which the
+# earlier horizons (risk 4 s, evasion 3 s) collided (docs/ablation.md, "How
+# it was designed")
+CORNERED_WITH_SHORT_HORIZONS = (30, 47, 75, 77, 99)
+
+
+@pytest.mark.parametrize("seed", CORNERED_WITH_SHORT_HORIZONS)
+def test_the_long_horizons_keep_a_blind_crowd_from_cornering_the_robot(seed, tmp_path):
+    """What HybridConfig.safety_horizon = 8 s and PlusConfig.evade_horizon =
+    4 s are for: with 4 s and 3 s the robot hands back to the field, or
+    evades too late, among 8 agents converging on the circle's centre."""
+    outcome = {}
+    for name, extra in (("plus", []), ("short", ["planner.hybrid.safety_horizon=4", "planner.plus.evade_horizon=3"])):
+        _, typed = compose_run(["variant=plus", "family=circle_crossing", "family.n_agents=8", f"seed={seed}",
+                                "log.enabled=false", *extra])
+        outcome[name] = run(typed, tmp_path / name, "")["outcome"]
+    assert outcome == {"plus": "reached", "short": "collision"}
