@@ -2,6 +2,7 @@
 computation or an invariant, the rules switched off give back the paper's
 hybrid step for step, and the rules' inputs reach the log."""
 
+import functools
 import math
 from dataclasses import replace
 
@@ -38,9 +39,15 @@ def observation(position=(0.0, 0.0), velocity=(0.0, 0.0), goal=(10.0, 0.0), cent
     )
 
 
+@functools.cache
+def plus_hybrid() -> HybridConfig:
+    """The hybrid settings conf/planner/iapf_mvvo_plus.yaml gives the planner."""
+    return compose_run(["planner=iapf_mvvo_plus"])[1].planner.hybrid
+
+
 def plus(vo=None, **rules) -> IAPFMVVOPlus:
     vo = VOConfig(goal_truncation=True, moving_horizon=2.0) if vo is None else vo
-    return IAPFMVVOPlus(GainsConfig(), StuckConfig(), vo, HybridConfig(safety_horizon=4.0), PlusConfig(**rules))
+    return IAPFMVVOPlus(GainsConfig(), StuckConfig(), vo, plus_hybrid(), PlusConfig(**rules))
 
 
 # -- rule 3: the speed rule ------------------------------------------------
