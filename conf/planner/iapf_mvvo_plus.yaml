@@ -17,8 +17,8 @@ vo:
   moving_margin: 0.1
 hybrid:
   # [s] IAPF -> MVVO when the field's command would collide within 8 s, and
-  # back only once it would not: a disc on a collision course anywhere in a
-  # 10 m scene (closing at up to 0.9 m/s) keeps the robot in MVVO, the faster
+  # back only once it would not: a disc up to 7 m away on a collision course
+  # with it (closing at up to 0.9 m/s) keeps the robot in MVVO, the faster
   # mode, which also keeps out of the way of a crowd that the field drives
   # into. Against 4 s (docs/ablation.md): traps' median time ratio 1.14 ->
   # 1.04 on the design seeds, and among 8 blind agents 5 collisions of 100

@@ -105,9 +105,10 @@ def choose_velocity(obs: Observation, cfg: VOConfig, strategy: str, half_angle: 
     default.
 
     The moving obstacles out of reach within cfg.moving_horizon are left out
-    first and the others grown by cfg.moving_margin (``for_decision``). With cfg.goal_truncation, each cone is
-    cut where a collision could only come after the robot has reached the
-    goal (``research.maths.velocity_obstacles.fastest_to_goal``). The robot
+    first and the others grown by cfg.moving_margin (``for_decision``). With
+    cfg.goal_truncation, each cone is cut where a collision could only come
+    after the robot has reached the goal
+    (``research.maths.velocity_obstacles.fastest_to_goal``). The robot
     stops only on the ray to the goal, so only that ray gains velocities: TG
     takes its fastest one; MV takes it when it is at least as fast as the
     wedge's answer (MV's tie rule prefers the goal direction) or when the
