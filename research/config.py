@@ -1034,6 +1034,10 @@ def one_line(err: BaseException) -> str | None:
     if isinstance(err, UnicodeDecodeError):
         return (f"{_file_being_read(err) or 'a config file'} is not text (byte {err.start}: {err.reason}); "
                 f"config files are UTF-8 YAML")
+    if isinstance(err, AssertionError) and (null := _null_under_override(err)) is not None:
+        line, node, rest = null
+        hint = f"; select one first ({node}=NAME)" if "." not in node else ""
+        return f"override {line}: {node} is null, so it has no key {rest}{hint}"
     if isinstance(err, OverrideParseException):
         return f"override {err.override} is not valid override syntax: {_flat(str(err))}"
     if isinstance(err, (HydraException, OmegaConfBaseException)):
@@ -1066,6 +1070,30 @@ def _flat(text: str) -> str:
             out.append(item)
             listing = False
     return " ".join(p if p.endswith((".", ":")) or p is out[-1] else p + ";" for p in out)
+
+
+def _null_under_override(err: BaseException) -> tuple[str, str, str] | None:
+    """When ``err`` is OmegaConf refusing to set a key under a null node (an
+    override ``family.n_agents=8`` with no family selected: OmegaConf asserts
+    instead of raising a config error), the override's text, the null node's
+    key and the rest of the key; None otherwise. Both come from the frame of
+    Hydra's override loop that ``err`` passed through, which holds the
+    override and the config."""
+    from omegaconf import OmegaConf
+
+    tb = err.__traceback__
+    while tb is not None:
+        frame = tb.tb_frame.f_locals
+        override, cfg = frame.get("override"), frame.get("cfg")
+        key = getattr(override, "key_or_group", None)
+        if isinstance(key, str) and OmegaConf.is_config(cfg):
+            parts = key.split(".")
+            for n in range(1, len(parts)):
+                node = ".".join(parts[:n])
+                if OmegaConf.select(cfg, node, default="missing") is None:
+                    return str(override.input_line), node, ".".join(parts[n:])
+        tb = tb.tb_next
+    return None
 
 
 def _file_being_read(err: BaseException) -> str | None:

@@ -7,10 +7,14 @@
 #   python -m research.ablation runs/ablation     # the table of docs/ablation.md
 # The paper's scenarios: experiment=ablation_scenarios. Runs land in
 # runs/ablation/<family>/<variant>/seed_<seed>/. Fewer: variant=paper,plus
-# seed='range(100,120)'.
+# seed='range(100,120)'. A family setting reaches every family of the sweep
+# (family.speed_max=0.3); a harder crowd: family=circle_crossing family.n_agents=8.
 defaults:
   - override /hydra/launcher: local
   - override /hydra/sweeper: grid
+  # the family the sweep composes with (each job sets its own), so that an
+  # override family.KEY=VALUE reaches every family of the sweep
+  - override /family: random_clutter
 
 hydra:
   job:

@@ -14,6 +14,9 @@
 defaults:
   - override /hydra/launcher: local
   - override /hydra/sweeper: grid  # checks one job per new value up front, not every job
+  # the family the sweep composes with (each job sets its own), so that an
+  # override family.KEY=VALUE reaches every family of the sweep
+  - override /family: random_clutter
 
 sensing:
   velocity: finite_difference

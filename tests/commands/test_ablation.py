@@ -52,6 +52,32 @@ def small_sweep(tmp_path_factory):
     return root
 
 
+@pytest.mark.parametrize("experiment", ["ablation", "benchmark", "paper_claims", "robustness", "safety"])
+def test_a_family_override_reaches_every_family_an_experiment_sweeps(experiment):
+    """An experiment composes with one of its families, so family.KEY=VALUE
+    is a key to set (not one under a null family) and each job applies it to
+    its own family. --cfg job composes the sweep without running it."""
+    r = subprocess.run([sys.executable, "-m", "research.run", f"experiment={experiment}", "family.speed_max=0.3",
+                        "--cfg", "job"], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    family = yaml.safe_load(r.stdout)["family"]
+    swept = yaml.safe_load((CONF / "experiment" / f"{experiment}.yaml").read_text())["hydra"]["sweeper"]["params"]
+    assert family["name"] == swept["family"].split(",")[0] and family["speed_max"] == 0.3
+
+
+def test_a_family_override_in_a_family_sweep_reaches_each_job(tmp_path):
+    root = tmp_path / "sweep"
+    r = subprocess.run([sys.executable, "-m", "research.run", "-m", "experiment=ablation", "variant=vo_mv",
+                        "family=circle_crossing,antipodal", "family.n_agents=3", "seed=100", "log.enabled=false",
+                        "family.max_time=1.0", f"hydra.sweep.dir={root}"], cwd=ROOT, capture_output=True, text=True,
+                       timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    configs = sorted(root.rglob("config.yaml"))
+    assert [c.relative_to(root).parts[0] for c in configs] == ["antipodal", "circle_crossing"]
+    for c in configs:
+        assert yaml.safe_load(c.read_text())["family"]["n_agents"] == 3
+
+
 def test_the_tables_are_the_metrics_by_hand(small_sweep, tmp_path):
     out = tmp_path / "ablation.md"
     assert main([str(small_sweep), "--out", str(out)]) == 0

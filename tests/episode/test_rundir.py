@@ -82,6 +82,7 @@ def test_the_run_tag_is_a_safe_path_part():
     ("scenario.name=../../evil", "scenario.name must be a file name"),
     ("seed=-1", "seed must be an integer from 0 to 2**63 - 1"),
     ("scenario.robot=???", "scenario.robot has no value"),
+    ("family.n_agents=8", "override family.n_agents=8: family is null, so it has no key n_agents; select one"),
 ])
 def test_bad_input_gets_one_line_exit_2_and_leaves_no_run_directory(tmp_path, override, needle):
     res = cli(*QUICK, override, cwd=tmp_path)
