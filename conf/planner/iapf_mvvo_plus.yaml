@@ -8,9 +8,13 @@ defaults:
 name: iapf_mvvo_plus
 vo:
   goal_truncation: true   # rule 1: cones cut where a collision would come after the goal
-  # [s] rule 2: moving discs out of reach within 2 s are left out (DWA's
-  # rollout horizon); static cones stay untruncated
-  moving_horizon: 2.0
+  # [s] rule 2: moving discs out of reach within 3.5 s are left out; static
+  # cones stay untruncated. The knee of the design seeds (docs/ablation.md):
+  # longer keeps the robot waiting for discs it would outrun (crossing's
+  # median time ratio 1.13 at 3.5 s, 1.27 at 4 s, 1.35 at 6 s); shorter lets
+  # a converging crowd close in before MV sees it (among 10 blind agents,
+  # 8 collisions of 100 at 2 s, 1 at 3.5 s)
+  moving_horizon: 3.5
   # [m] rule 7: moving discs 0.1 m larger in every decision, which covers the
   # 0.08 m a 0.4 m/s disc turning towards the robot closes while the robot
   # accelerates away (VOConfig.moving_margin)

@@ -342,9 +342,21 @@ def test_every_rule_has_its_inputs_in_the_diagnostics():
 
 
 # the design seeds of circle_crossing with 8 blind agents on which the
-# earlier horizons (risk 4 s, evasion 3 s) collided (docs/ablation.md, "How
-# it was designed")
-CORNERED_WITH_SHORT_HORIZONS = (30, 47, 75, 77, 99)
+# shorter risk and evasion horizons (4 s and 3 s) collide (docs/ablation.md,
+# "How it was designed")
+CORNERED_WITH_SHORT_HORIZONS = (21, 34, 46, 77, 99)
+# the design seeds with 10 blind agents on which a 2 s moving horizon collides
+CLOSED_IN_WITH_A_SHORT_MOVING_HORIZON = (9, 16, 32, 35, 51)
+
+
+def outcomes(seed, n_agents, tmp_path, **variants):
+    """Each variant's outcome on circle_crossing with n_agents blind agents."""
+    outcome = {}
+    for name, extra in variants.items():
+        _, typed = compose_run(["variant=plus", "family=circle_crossing", f"family.n_agents={n_agents}",
+                                f"seed={seed}", "log.enabled=false", *extra])
+        outcome[name] = run(typed, tmp_path / name, "")["outcome"]
+    return outcome
 
 
 @pytest.mark.parametrize("seed", CORNERED_WITH_SHORT_HORIZONS)
@@ -352,9 +364,14 @@ def test_the_long_horizons_keep_a_blind_crowd_from_cornering_the_robot(seed, tmp
     """What HybridConfig.safety_horizon = 8 s and PlusConfig.evade_horizon =
     4 s are for: with 4 s and 3 s the robot hands back to the field, or
     evades too late, among 8 agents converging on the circle's centre."""
-    outcome = {}
-    for name, extra in (("plus", []), ("short", ["planner.hybrid.safety_horizon=4", "planner.plus.evade_horizon=3"])):
-        _, typed = compose_run(["variant=plus", "family=circle_crossing", "family.n_agents=8", f"seed={seed}",
-                                "log.enabled=false", *extra])
-        outcome[name] = run(typed, tmp_path / name, "")["outcome"]
+    outcome = outcomes(seed, 8, tmp_path, plus=[],
+                       short=["planner.hybrid.safety_horizon=4", "planner.plus.evade_horizon=3"])
+    assert outcome == {"plus": "reached", "short": "collision"}
+
+
+@pytest.mark.parametrize("seed", CLOSED_IN_WITH_A_SHORT_MOVING_HORIZON)
+def test_the_moving_horizon_sees_a_converging_crowd_in_time(seed, tmp_path):
+    """What VOConfig.moving_horizon = 3.5 s is for: with 2 s, MV leaves out
+    the agents converging on the centre until the robot is closed in there."""
+    outcome = outcomes(seed, 10, tmp_path, plus=[], short=["planner.vo.moving_horizon=2"])
     assert outcome == {"plus": "reached", "short": "collision"}
