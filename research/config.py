@@ -376,8 +376,8 @@ class PlusConfig:
     # [s] ... once that best velocity would collide within this time: 4 s
     # turns a crowd's squeeze into a change of course while the robot still
     # has 2 m of travel to make it. Among circle_crossing's design seeds with
-    # 8 agents (and the 8 s safety horizon), 3 s left 1 collision of 100,
-    # 4 s and 5 s none.
+    # 8 agents (with the 8 s safety horizon and a 2 s moving horizon), 3 s
+    # left 1 collision of 100, 4 s and 5 s none.
     evade_horizon: float = 4.0
     # [s] how far ahead the path test looks: beyond the trigger. With 3 s the
     # robot took paths clear just long enough for a crossing's discs to

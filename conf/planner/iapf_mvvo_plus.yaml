@@ -26,6 +26,6 @@ hybrid:
   # mode, which also keeps out of the way of a crowd that the field drives
   # into. Against 4 s (docs/ablation.md): traps' median time ratio 1.14 ->
   # 1.04 on the design seeds, and among 8 blind agents 5 collisions of 100
-  # -> 0 there (with PlusConfig.evade_horizon 4 s; held out, 4 either way).
+  # -> 0 there (with PlusConfig.evade_horizon 4 s and a 2 s moving horizon).
   # 1 s (the paper hybrid's, variant safety_1s) lets blind crowds corner it.
   safety_horizon: 8.0
