@@ -40,14 +40,14 @@ def observation(position=(0.0, 0.0), velocity=(0.0, 0.0), goal=(10.0, 0.0), cent
 
 
 @functools.cache
-def plus_hybrid() -> HybridConfig:
-    """The hybrid settings conf/planner/iapf_mvvo_plus.yaml gives the planner."""
-    return compose_run(["planner=iapf_mvvo_plus"])[1].planner.hybrid
+def shipped():
+    """The planner config conf/planner/iapf_mvvo_plus.yaml gives IAPF-MVVO+."""
+    return compose_run(["planner=iapf_mvvo_plus"])[1].planner
 
 
 def plus(vo=None, **rules) -> IAPFMVVOPlus:
-    vo = VOConfig(goal_truncation=True, moving_horizon=2.0) if vo is None else vo
-    return IAPFMVVOPlus(GainsConfig(), StuckConfig(), vo, plus_hybrid(), PlusConfig(**rules))
+    vo = shipped().vo if vo is None else vo
+    return IAPFMVVOPlus(GainsConfig(), StuckConfig(), vo, shipped().hybrid, PlusConfig(**rules))
 
 
 # -- rule 3: the speed rule ------------------------------------------------
