@@ -188,6 +188,13 @@ def _run_claimed(cfg: RunConfig, scenario_cfg, scenario, planner, team, out_dir:
     except BaseException:
         if recorder is not None:
             recorder.abort()
+        elif cfg.log.enabled:
+            # a Ctrl-C can land as the Recorder is handed back, once its file
+            # exists and before ``recorder`` is bound (CPython checks for
+            # signals as a call returns): the run directory is this run's
+            from research.log.writer import partial_path
+
+            partial_path(out_dir / cfg.log.filename).unlink(missing_ok=True)
         raise
     for i, ep in enumerate((episode, *episode.team)):
         if ep.collision is not None:

@@ -400,18 +400,26 @@ class Pool:
         self.workers[self.workers.index(old)] = new
         return new  # the old one exits by itself; multiprocessing reaps it
 
-    def stop(self, interrupt_s: float = 10.0) -> None:
+    def stop(self, interrupt_s: float = 10.0, again_s: float = 0.5) -> None:
         """Stop every worker: an idle one is told to exit; one in a job gets
         a SIGINT, which interrupts its job as Ctrl-C interrupts a plain run
-        (its cleanup runs); whatever is alive ``interrupt_s`` later is killed."""
+        (its cleanup runs), and again every ``again_s`` while it is alive: a
+        worker that has just been sent its job ignores SIGINT until it
+        starts it, and a later one cannot cut its cleanup short (the job's
+        handler ignores every SIGINT after the first). Whatever is alive
+        ``interrupt_s`` later is killed."""
+        busy = [w for w in self.workers if w.job is not None]
         for w in self.workers:
-            if w.job is not None and w.process.is_alive():
+            w.retire()
+        deadline = time.monotonic() + interrupt_s
+        while busy and time.monotonic() < deadline:
+            for w in busy:
                 try:
                     os.kill(w.process.pid, signal.SIGINT)
                 except ProcessLookupError:
                     pass
-            w.retire()
-        deadline = time.monotonic() + interrupt_s
+            wait([w.process.sentinel for w in busy], timeout=min(again_s, max(0.0, deadline - time.monotonic())))
+            busy = [w for w in busy if w.process.is_alive()]
         for w in self.workers:
             w.process.join(max(0.0, deadline - time.monotonic()))
         for w in self.workers:

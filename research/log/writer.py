@@ -277,6 +277,11 @@ TEAM_COLORS = ((120, 200, 255), (200, 140, 255), (120, 230, 160), (255, 130, 190
 AGENT_ROUTE_COLOR = (220, 40, 40, 110)  # translucent red: under the discs that walk it
 
 
+def partial_path(path: Path) -> Path:
+    """Where the log of ``path`` is written until its footer is: ``<path>.partial``."""
+    return path.with_name(path.name + ".partial")
+
+
 def recording_id_for(config_yaml: str) -> str:
     """The recording id of a run: uuid5 of its resolved config text, so the
     same config (seed included) gives the same id and different ones differ."""
@@ -819,7 +824,7 @@ class Recorder:
             if "planner" not in props:
                 raise ValueError(f"the properties of robot {i} must include planner, got {sorted(props)}")
         self.path = Path(path)
-        self.partial = self.path.with_name(self.path.name + ".partial")
+        self.partial = partial_path(self.path)
         self.scenario = scenario
         self.modes = tuple(modes)
         self.chunk_steps = int(chunk_steps)

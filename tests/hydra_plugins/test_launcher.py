@@ -197,6 +197,51 @@ def test_results_come_back_in_job_order(tmp_path):
     assert r.stdout.strip() == "[10, 11, 12, 13]"
 
 
+def test_a_sigint_that_lands_before_the_job_starts_is_sent_again(tmp_path):
+    """A worker ignores SIGINT until it has started the job it was sent: an
+    interrupt that lands in between is lost. The launching process sends it
+    again until the worker is gone, so the job is interrupted (its cleanup
+    runs) rather than killed, and the cleanup is not interrupted twice."""
+    probe = tmp_path / "probe.py"
+    probe.write_text(textwrap.dedent(f'''
+        import os, signal, threading, time
+        from hydra_plugins.research_launcher import _core
+
+        OUT = {str(tmp_path)!r}
+
+        def late(idx, overrides, *state):
+            signal.signal(signal.SIGINT, signal.SIG_IGN)  # as if the job had not started yet
+            open(os.path.join(OUT, "started"), "w").close()
+            time.sleep(1.0)  # the launching process's first SIGINT lands here
+            signal.signal(signal.SIGINT, _core._interrupted)
+            try:
+                while True:
+                    time.sleep(0.01)
+            finally:
+                time.sleep(1.0)  # a cleanup that takes longer than the resend interval
+                open(os.path.join(OUT, "cleaned"), "w").close()
+
+        _core.execute_job = late  # our own module's job, replaced for the probe
+        pool = _core.Pool((None, None, None), 1)
+        def ctrl_c():
+            while not os.path.exists(os.path.join(OUT, "started")):
+                time.sleep(0.01)
+            os.kill(os.getpid(), signal.SIGINT)
+        threading.Thread(target=ctrl_c, daemon=True).start()
+        worker = pool.workers[0].process
+        t0 = time.monotonic()
+        try:
+            pool.run([["a=0"]], 0)
+        except KeyboardInterrupt:
+            print(worker.exitcode, round(time.monotonic() - t0))
+    '''))
+    r = subprocess.run([sys.executable, str(probe)], capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    code, seconds = map(int, r.stdout.split())
+    assert (tmp_path / "cleaned").exists()  # interrupted, and its cleanup ran to the end
+    assert code == 0 and seconds < 8  # it exited by itself, well before the kill
+
+
 @pytest.mark.parametrize("jobs,workers", [(800, 2), (7, 3), (1, 2), (0, 2), (5, 1), (200, 8)])
 def test_lanes_give_each_job_once_in_runs_and_no_worker_idles_while_jobs_wait(jobs, workers):
     rng = random.Random(jobs * 31 + workers)

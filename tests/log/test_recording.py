@@ -427,6 +427,28 @@ def test_an_interrupt_while_the_log_starts_leaves_no_file(tmp_path, monkeypatch)
     assert list(tmp_path.iterdir()) == []
 
 
+def test_an_interrupt_as_the_recorder_is_handed_back_leaves_no_file(tmp_path, monkeypatch):
+    """The Ctrl-C can also land once the Recorder is made, before the run
+    holds it (CPython looks for signals as a call returns): the run's
+    cleanup removes the partial file it cannot abort. What is left is what
+    an interrupted run leaves, its lock and job (tests/commands/test_outputs.py)."""
+    from research.run import run
+    from tests.conftest import compose_run
+
+    made = Recorder.for_run.__func__
+
+    def handed_back(cls, path, **kw):
+        made(cls, path, **kw)
+        assert R.partial_path(path).exists()  # rerun has created it
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(Recorder, "for_run", classmethod(handed_back))
+    _, cfg = compose_run(["scenario=two_static", "planner=apf", "log.enabled=true"])
+    with pytest.raises(KeyboardInterrupt):
+        run(cfg, tmp_path / "run", "scenario: two_static\n")
+    assert sorted(p.name for p in (tmp_path / "run").iterdir()) == [".run.lock", "job.json"]
+
+
 def test_an_atomic_write_that_fails_leaves_no_temporary_file(tmp_path, monkeypatch):
     from research.episode import metrics
 
