@@ -30,6 +30,7 @@ PLANNER_COLOUR = {
     "iapf": "#2ca02c",
     "iapf_sa": "#00a5c8",
     "iapf_mvvo": "#e0379b",
+    "iapf_mvvo_plus": "#8c8c00",  # not in the paper: olive, the one tab10 colour left
     "vo_tg": "#ff7f0e",
     "vo_mv": "#7b4fc9",
     "dwa": "#8c564b",
@@ -40,6 +41,7 @@ PLANNER_LABEL = {
     "iapf": "IAPF",
     "iapf_sa": "IAPF-SA",
     "iapf_mvvo": "IAPF-MVVO",
+    "iapf_mvvo_plus": "IAPF-MVVO+",
     "vo_tg": "VO-TG",
     "vo_mv": "VO-MV",
     "dwa": "DWA",

@@ -34,6 +34,6 @@ hydra:
     params:
       robot.kinematics: holonomic,unicycle
       family: random_clutter,crossing
-      planner: apf,iapf,iapf_sa,iapf_mvvo,vo_tg,vo_mv,dwa,orca
+      planner: apf,iapf,iapf_sa,iapf_mvvo,iapf_mvvo_plus,vo_tg,vo_mv,dwa,orca
       sensing.position_std: 0.0,0.0025,0.005,0.01,0.02
       seed: range(0,20)

@@ -228,3 +228,15 @@ def test_figure_modules_import_only_the_log_reader():
     assert len(modules) >= 9
     for path in modules:
         assert not import_violations(path.read_text(), str(path)), path.name
+
+
+def test_every_planner_has_a_colour_and_a_label_of_its_own():
+    """A planner without one is drawn in the fallback grey next to APF's and
+    named by its config name in the legends."""
+    from paper_figures import style
+    from research.planners import REGISTRY
+
+    assert sorted(style.PLANNER_COLOUR) == sorted(style.PLANNER_LABEL) == sorted(REGISTRY)
+    colours = [c.lower() for c in style.PLANNER_COLOUR.values()]
+    assert len(set(colours)) == len(colours) and "#333333" not in colours
+    assert len(set(style.PLANNER_LABEL.values())) == len(style.PLANNER_LABEL)
