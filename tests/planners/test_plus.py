@@ -375,3 +375,23 @@ def test_the_moving_horizon_sees_a_converging_crowd_in_time(seed, tmp_path):
     the agents converging on the centre until the robot is closed in there."""
     outcome = outcomes(seed, 10, tmp_path, plus=[], short=["planner.vo.moving_horizon=2"])
     assert outcome == {"plus": "reached", "short": "collision"}
+
+
+# the robustness sweep's seeds (docs/robustness.md) on which the planner
+# without its moving-disc margin collides on a Kalman tracker's estimates
+# of centres measured with 1 cm of noise
+TRACKED_INTO_A_DISC_WITHOUT_THE_MARGIN = (("crossing", 5), ("crossing", 19), ("random_clutter", 2),
+                                          ("random_clutter", 8))
+
+
+@pytest.mark.parametrize("family,seed", TRACKED_INTO_A_DISC_WITHOUT_THE_MARGIN)
+def test_the_moving_margin_covers_the_error_of_tracked_obstacles(family, seed, tmp_path):
+    """A tracker's velocity of a static disc is never exactly zero, so every
+    disc counts as moving and VOConfig.moving_margin grows it: what keeps
+    the decisions clear of the noisy centres the planner is given."""
+    outcome = {}
+    for name, margin in (("plus", []), ("no_margin", ["planner.vo.moving_margin=0"])):
+        _, typed = compose_run(["planner=iapf_mvvo_plus", f"family={family}", f"seed={seed}", "log.enabled=false",
+                                "sensing.velocity=kalman", "sensing.position_std=0.01", *margin])
+        outcome[name] = run(typed, tmp_path / name, "")["outcome"]
+    assert outcome == {"plus": "reached", "no_margin": "collision"}
