@@ -502,6 +502,10 @@ def main(cfg: DictConfig) -> None:
     sys.stdout.flush()
 
 
+INTERRUPTED = ("a run that finished is kept; one that was interrupted has no metrics.json and counts as "
+               "incomplete (python -m research.summary DIR lists a sweep's)")
+
+
 def cli() -> None:
     """``python -m research.run``: ``main`` through ``hydra_cli``."""
     hydra_cli(main, lambda: bool(_STARTED))
@@ -513,13 +517,21 @@ def hydra_cli(hydra_main, started) -> None:
     a launcher setting, a run directory it cannot make: ``started()`` still
     false) as one line and exit code 2, as the task answers a bad value;
     nothing is left behind, since Hydra makes the run directory only after
-    composing. Other errors keep their traceback."""
+    composing. A Ctrl-C is one line too, and exit code 130 (128 + SIGINT, as
+    a shell reports it). Other errors keep their traceback."""
     from research.config import USER_FULL_ERROR, one_line
 
     os.environ.setdefault(USER_FULL_ERROR, os.environ.get("HYDRA_FULL_ERROR", ""))
     os.environ["HYDRA_FULL_ERROR"] = "1"  # Hydra raises its errors instead of printing them
     try:
         hydra_main()
+    except KeyboardInterrupt:
+        if full_error():
+            raise
+        # Ctrl-C: each run's cleanup has run (run_episode, the launcher's
+        # workers); one line instead of the traceback of wherever it landed
+        print(f"interrupted: {INTERRUPTED}", file=sys.stderr)
+        sys.exit(130)
     except Exception as err:
         if full_error():
             raise

@@ -14,6 +14,7 @@ import pytest
 
 from research.episode.completeness import FINGERPRINT_KEYS
 from research.log.reader import LogError, find_runs, load_run, metrics_from_log
+from research.run import INTERRUPTED
 from tests.conftest import ROOT, alive_in_group, interrupt, start_as_in_a_terminal, wait_for
 
 RERUN = shutil.which("rerun", path=str(Path(sys.executable).parent)) or shutil.which("rerun")
@@ -61,6 +62,20 @@ def test_sigkill_mid_episode_leaves_nothing_that_looks_complete(tmp_path):
         load_run(partial)
 
 
+def test_ctrl_c_mid_episode_says_so_in_one_line_and_leaves_nothing_that_looks_complete(tmp_path):
+    out = tmp_path / "interrupted"
+    partial = out / "episode.rrd.partial"
+    with open(tmp_path / "stderr", "w") as err:
+        proc = start_as_in_a_terminal([sys.executable, "-m", "research.run", *ENDLESS, f"output_dir={out}"],
+                                      cwd=ROOT, stdout=subprocess.DEVNULL, stderr=err)
+        interrupt(proc, lambda: partial.exists() and partial.stat().st_size > 50_000)
+    said = (tmp_path / "stderr").read_text()
+    assert proc.returncode == 130
+    assert said.strip().splitlines()[-1] == f"interrupted: {INTERRUPTED}" and "Traceback" not in said
+    # the run's lock and job only: no log, partial or whole, no metrics
+    assert sorted(p.name for p in out.iterdir()) == [".run.lock", "job.json"]
+
+
 def test_a_killed_job_leaves_the_other_runs_of_its_sweep_intact(tmp_path):
     sweep = tmp_path / "sweep"
     # job 0 (apf on gravity_imbalance) ends in seconds; job 1 never does
@@ -97,16 +112,20 @@ def test_ctrl_c_stops_a_parallel_sweep_and_its_workers_keeping_finished_runs(tmp
     seconds, nothing of the interrupted episode looks complete, the finished
     run stays."""
     sweep = tmp_path / "sweep"
-    proc = start_as_in_a_terminal(
-        [sys.executable, "-m", "research.run", "-m", "hydra/launcher=local", "hydra.launcher.n_jobs=2",
-         "scenario=gravity_imbalance", "planner=apf,iapf", "sim.stuck_window=1e9", "scenario.max_time=1e5",
-         "sim.max_steps=10000000", "log.chunk_steps=500", "scenario.goal.position=[1e4,0.0]",
-         f"hydra.sweep.dir={sweep}", "hydra.sweep.subdir=${planner.name}"],
-        cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-    )
-    interrupt(proc, lambda: (sweep / "iapf" / "episode.rrd.partial").exists()
-              and (sweep / "apf" / "metrics.json").exists(), group=to == "group")
-    assert proc.returncode != 0
+    with open(tmp_path / "stderr", "w") as err:  # a file, not a pipe nobody reads while it runs
+        proc = start_as_in_a_terminal(
+            [sys.executable, "-m", "research.run", "-m", "hydra/launcher=local", "hydra.launcher.n_jobs=2",
+             "scenario=gravity_imbalance", "planner=apf,iapf", "sim.stuck_window=1e9", "scenario.max_time=1e5",
+             "sim.max_steps=10000000", "log.chunk_steps=500", "scenario.goal.position=[1e4,0.0]",
+             f"hydra.sweep.dir={sweep}", "hydra.sweep.subdir=${planner.name}"],
+            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=err,
+        )
+        interrupt(proc, lambda: (sweep / "iapf" / "episode.rrd.partial").exists()
+                  and (sweep / "apf" / "metrics.json").exists(), group=to == "group")
+    # one line says what is left, not the traceback of wherever the signal landed
+    said = (tmp_path / "stderr").read_text()
+    assert proc.returncode == 130
+    assert said.strip().splitlines()[-1] == f"interrupted: {INTERRUPTED}" and "Traceback" not in said
     # no process of the sweep is left (its workers were in its process group)
     assert wait_for(lambda: not alive_in_group(proc.pid), timeout=10)
     # nothing of the interrupted episode is left but its lock, its job and
