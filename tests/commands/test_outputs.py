@@ -62,6 +62,14 @@ def test_sigkill_mid_episode_leaves_nothing_that_looks_complete(tmp_path):
         load_run(partial)
 
 
+def assert_said_interrupted(proc: subprocess.Popen, stderr: Path) -> None:
+    """Exit code 130 and one line that says what is left, not the traceback
+    of wherever the signal landed."""
+    said = stderr.read_text()
+    assert proc.returncode == 130
+    assert said.strip().splitlines()[-1] == f"interrupted: {INTERRUPTED}" and "Traceback" not in said
+
+
 def test_ctrl_c_mid_episode_says_so_in_one_line_and_leaves_nothing_that_looks_complete(tmp_path):
     out = tmp_path / "interrupted"
     partial = out / "episode.rrd.partial"
@@ -69,9 +77,7 @@ def test_ctrl_c_mid_episode_says_so_in_one_line_and_leaves_nothing_that_looks_co
         proc = start_as_in_a_terminal([sys.executable, "-m", "research.run", *ENDLESS, f"output_dir={out}"],
                                       cwd=ROOT, stdout=subprocess.DEVNULL, stderr=err)
         interrupt(proc, lambda: partial.exists() and partial.stat().st_size > 50_000)
-    said = (tmp_path / "stderr").read_text()
-    assert proc.returncode == 130
-    assert said.strip().splitlines()[-1] == f"interrupted: {INTERRUPTED}" and "Traceback" not in said
+    assert_said_interrupted(proc, tmp_path / "stderr")
     # the run's lock and job only: no log, partial or whole, no metrics
     assert sorted(p.name for p in out.iterdir()) == [".run.lock", "job.json"]
 
@@ -122,10 +128,7 @@ def test_ctrl_c_stops_a_parallel_sweep_and_its_workers_keeping_finished_runs(tmp
         )
         interrupt(proc, lambda: (sweep / "iapf" / "episode.rrd.partial").exists()
                   and (sweep / "apf" / "metrics.json").exists(), group=to == "group")
-    # one line says what is left, not the traceback of wherever the signal landed
-    said = (tmp_path / "stderr").read_text()
-    assert proc.returncode == 130
-    assert said.strip().splitlines()[-1] == f"interrupted: {INTERRUPTED}" and "Traceback" not in said
+    assert_said_interrupted(proc, tmp_path / "stderr")
     # no process of the sweep is left (its workers were in its process group)
     assert wait_for(lambda: not alive_in_group(proc.pid), timeout=10)
     # nothing of the interrupted episode is left but its lock, its job and

@@ -349,14 +349,19 @@ CORNERED_WITH_SHORT_HORIZONS = (21, 34, 46, 77, 99)
 CLOSED_IN_WITH_A_SHORT_MOVING_HORIZON = (9, 16, 32, 35, 51)
 
 
-def outcomes(seed, n_agents, tmp_path, **variants):
-    """Each variant's outcome on circle_crossing with n_agents blind agents."""
+def outcomes(scene, tmp_path, **variants):
+    """Each variant's outcome (its overrides on top of plus) on ``scene``
+    (overrides naming a family and a seed)."""
     outcome = {}
     for name, extra in variants.items():
-        _, typed = compose_run(["variant=plus", "family=circle_crossing", f"family.n_agents={n_agents}",
-                                f"seed={seed}", "log.enabled=false", *extra])
+        _, typed = compose_run(["variant=plus", "log.enabled=false", *scene, *extra])
         outcome[name] = run(typed, tmp_path / name, "")["outcome"]
     return outcome
+
+
+def blind_crowd(seed, n_agents):
+    """circle_crossing with n_agents blind agents."""
+    return ["family=circle_crossing", f"family.n_agents={n_agents}", f"seed={seed}"]
 
 
 @pytest.mark.parametrize("seed", CORNERED_WITH_SHORT_HORIZONS)
@@ -364,7 +369,7 @@ def test_the_long_horizons_keep_a_blind_crowd_from_cornering_the_robot(seed, tmp
     """What HybridConfig.safety_horizon = 8 s and PlusConfig.evade_horizon =
     4 s are for: with 4 s and 3 s the robot hands back to the field, or
     evades too late, among 8 agents converging on the circle's centre."""
-    outcome = outcomes(seed, 8, tmp_path, plus=[],
+    outcome = outcomes(blind_crowd(seed, 8), tmp_path, plus=[],
                        short=["planner.hybrid.safety_horizon=4", "planner.plus.evade_horizon=3"])
     assert outcome == {"plus": "reached", "short": "collision"}
 
@@ -373,7 +378,7 @@ def test_the_long_horizons_keep_a_blind_crowd_from_cornering_the_robot(seed, tmp
 def test_the_moving_horizon_sees_a_converging_crowd_in_time(seed, tmp_path):
     """What VOConfig.moving_horizon = 3.5 s is for: with 2 s, MV leaves out
     the agents converging on the centre until the robot is closed in there."""
-    outcome = outcomes(seed, 10, tmp_path, plus=[], short=["planner.vo.moving_horizon=2"])
+    outcome = outcomes(blind_crowd(seed, 10), tmp_path, plus=[], short=["planner.vo.moving_horizon=2"])
     assert outcome == {"plus": "reached", "short": "collision"}
 
 
@@ -389,9 +394,6 @@ def test_the_moving_margin_covers_the_error_of_tracked_obstacles(family, seed, t
     """A tracker's velocity of a static disc is never exactly zero, so every
     disc counts as moving and VOConfig.moving_margin grows it: what keeps
     the decisions clear of the noisy centres the planner is given."""
-    outcome = {}
-    for name, margin in (("plus", []), ("no_margin", ["planner.vo.moving_margin=0"])):
-        _, typed = compose_run(["planner=iapf_mvvo_plus", f"family={family}", f"seed={seed}", "log.enabled=false",
-                                "sensing.velocity=kalman", "sensing.position_std=0.01", *margin])
-        outcome[name] = run(typed, tmp_path / name, "")["outcome"]
+    tracked = [f"family={family}", f"seed={seed}", "sensing.velocity=kalman", "sensing.position_std=0.01"]
+    outcome = outcomes(tracked, tmp_path, plus=[], no_margin=["planner.vo.moving_margin=0"])
     assert outcome == {"plus": "reached", "no_margin": "collision"}
