@@ -30,7 +30,7 @@ PLANNER_COLOUR = {
     "iapf": "#2ca02c",
     "iapf_sa": "#00a5c8",
     "iapf_mvvo": "#e0379b",
-    "iapf_mvvo_plus": "#8c8c00",  # not in the paper: olive, the one tab10 colour left
+    "iapf_mvvo_plus": "#8c8c00",  # not in the paper: tab10's olive (the one left), darkened
     "vo_tg": "#ff7f0e",
     "vo_mv": "#7b4fc9",
     "dwa": "#8c564b",
